@@ -1,0 +1,26 @@
+"""streamreen_io: the built-in sources, sinks and plumbing nodes for streamreen.
+
+Registered through the ``streamreen.nodes`` entry point like any third-party plugin.
+"""
+
+from __future__ import annotations
+
+from streamreen import Registry
+
+from .basic import Identity, Queue, Tee
+from .decoder import Decoder
+from .encoder import Encoder, UdpSink
+from .files import ImageSink, MetaSink, NullSink
+from .sidebyside import SideBySide
+from .testsrc import TestSrc
+from .webcam import Webcam
+
+NODES = (Decoder, Webcam, TestSrc, Encoder, UdpSink, ImageSink, MetaSink, NullSink, Identity, Tee, Queue, SideBySide)
+
+__all__ = ["NODES", "register"]
+
+
+def register(registry: Registry) -> None:
+    """Add every node of this plugin to ``registry``."""
+    for node in NODES:
+        registry.add(node, origin="streamreen_io")

@@ -1,0 +1,186 @@
+"""PyAV helpers shared by the I/O nodes: opening inputs, writing H.264 with audio through."""
+
+from __future__ import annotations
+
+import os
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import av
+import numpy as np
+
+from streamreen import MediaError, media_error
+
+_FORMATS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
+PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow")
+
+
+def is_url(location: str) -> bool:
+    """True for ``scheme://...`` locations, which are not checked on disk."""
+    return "://" in location
+
+
+def open_input(location: str, **options: Any) -> av.container.InputContainer:
+    """Open a media file or URL for reading; MediaError says why it cannot be opened."""
+    if not is_url(location) and not os.path.exists(location):
+        raise MediaError(f"input file not found: {location}")
+    if not is_url(location) and os.path.isdir(location):
+        raise MediaError(f"input is a folder, not a video file: {location}")
+    try:
+        container = av.open(location, "r", **options)
+    except av.error.InvalidDataError as exc:
+        raise MediaError(f"{location} is not a video file this build of FFmpeg can read ({exc.strerror or exc})") from exc
+    except (av.error.FFmpegError, OSError) as exc:
+        raise media_error(f"cannot open {location}", exc) from exc
+    if not container.streams.video:
+        container.close()
+        raise MediaError(f"{location} has no video stream")
+    return container
+
+
+def output_format(location: str) -> str:
+    """The container format for an output file name; ValueError for unknown extensions."""
+    suffix = Path(location).suffix.lower()
+    if suffix not in _FORMATS:
+        raise ValueError(f"output must end in {', '.join(_FORMATS)}, found '{suffix or location}'")
+    return _FORMATS[suffix]
+
+
+def check_output_folder(location: str) -> None:
+    """ValueError when the folder of ``location`` does not exist or is not writable."""
+    folder = Path(location).resolve().parent
+    if not folder.is_dir():
+        raise ValueError(f"output folder does not exist: {folder}")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"output folder is not writable: {folder}")
+
+
+def part_path(location: str) -> Path:
+    """The temporary name an output is written under until it is complete."""
+    path = Path(location)
+    return path.with_name(f".{path.name}.part")
+
+
+def even_size(image: np.ndarray) -> np.ndarray:
+    """Pad an (H, W, 3) image by repeating its last row/column to even sides (H.264 4:2:0)."""
+    h, w = image.shape[:2]
+    if h % 2 == 0 and w % 2 == 0:
+        return image
+    return np.pad(image, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+
+
+class VideoWriter:
+    """Encodes RGB frames to H.264 in a container, optionally copying another file's audio
+    track through in sync. Frames keep their presentation times (shifted to start at 0)."""
+
+    def __init__(self, target: str, fmt: str, *, rate: Fraction, crf: int, preset: str, options: dict[str, str] | None = None,
+                 codec_options: dict[str, str] | None = None, audio_from: str | None = None):
+        self.target = target
+        self._fmt = fmt
+        self._rate = rate
+        self._codec_options = {"crf": str(crf), "preset": preset, **(codec_options or {})}
+        self._options = options or {}
+        self._audio_from = audio_from
+        self._out: Any = None
+        self._stream: Any = None
+        self._audio_in: Any = None
+        self._audio_packets: Any = None
+        self._audio_out: Any = None
+        self._audio_shift = 0
+        self._pending: Any = None
+        self._first_pts: int | None = None
+        self._last_pts = -1
+        self._time_base: Fraction | None = None
+        self.frames = 0
+        self.audio_packets = 0
+
+    def _open(self, width: int, height: int, time_base: Fraction) -> None:
+        try:
+            self._out = av.open(self.target, "w", format=self._fmt, options=self._options)
+            self._stream = self._out.add_stream("libx264", rate=self._rate, options=self._codec_options)
+        except (av.error.FFmpegError, OSError) as exc:
+            raise media_error(f"cannot open {self.target} for writing", exc) from exc
+        self._stream.width, self._stream.height = width, height
+        self._stream.pix_fmt = "yuv420p"
+        self._stream.codec_context.time_base = time_base
+        self._time_base = time_base
+        if self._audio_from:
+            self._open_audio()
+
+    def _open_audio(self) -> None:
+        try:
+            self._audio_in = av.open(self._audio_from)
+            source = self._audio_in.streams.audio[0]
+            self._audio_out = self._out.add_stream_from_template(source)
+            self._audio_packets = self._audio_in.demux(source)
+        except (av.error.FFmpegError, OSError, IndexError, ValueError) as exc:
+            self._close_audio()
+            raise media_error(f"cannot copy the audio of {self._audio_from}", exc) from exc
+
+    def _close_audio(self) -> None:
+        if self._audio_in is not None:
+            self._audio_in.close()
+        self._audio_in = self._audio_packets = None
+
+    def _mux_audio_until(self, seconds: float) -> None:
+        """Copy audio packets whose start lies before ``seconds`` of output time."""
+        while self._audio_packets is not None:
+            pending = self._pending
+            if pending is None:
+                try:
+                    pending = next(self._audio_packets)
+                except (StopIteration, av.error.FFmpegError):
+                    self._close_audio()
+                    return
+                if pending.pts is None or pending.size == 0:
+                    continue
+            if float((pending.pts - self._audio_shift) * pending.time_base) >= seconds:
+                self._pending = pending
+                return
+            self._pending = None
+            pending.pts -= self._audio_shift
+            pending.dts = pending.pts if pending.dts is None else pending.dts - self._audio_shift
+            if pending.pts >= 0:
+                pending.stream = self._audio_out
+                self._out.mux(pending)
+                self.audio_packets += 1
+
+    def write(self, image: np.ndarray, pts: int, time_base: Fraction) -> None:
+        """Encode one (H, W, 3) uint8 RGB image at ``pts`` (in ``time_base``)."""
+        image = even_size(image)
+        if self._out is None:
+            self._open(image.shape[1], image.shape[0], time_base)
+            self._first_pts = pts
+            if self._audio_in is not None:
+                stream = self._audio_in.streams.audio[0]
+                self._audio_shift = round(float(pts * time_base) / float(stream.time_base))
+        assert self._time_base is not None and self._first_pts is not None
+        if (image.shape[1], image.shape[0]) != (self._stream.width, self._stream.height):
+            raise ValueError(f"frame size changed mid-stream from {self._stream.width}x{self._stream.height} to {image.shape[1]}x{image.shape[0]}")
+        out_pts = round((pts * time_base - self._first_pts * self._time_base) / self._time_base)
+        out_pts = max(out_pts, self._last_pts + 1)
+        self._last_pts = out_pts
+        frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+        frame.pts, frame.time_base = out_pts, self._time_base
+        for packet in self._stream.encode(frame):
+            self._out.mux(packet)
+        self.frames += 1
+        if self._audio_packets is not None:
+            self._mux_audio_until(float(out_pts * self._time_base))
+
+    def close(self) -> bool:
+        """Flush and close; True when at least one frame was written."""
+        if self._out is None:
+            return False
+        try:
+            for packet in self._stream.encode(None):
+                self._out.mux(packet)
+            if self._audio_packets is not None:
+                end = float((self._last_pts + 1) * self._time_base) if self._time_base else 0.0
+                self._mux_audio_until(end + float(1 / self._rate))
+        finally:
+            self._close_audio()
+            self._out.close()
+            self._out = None
+        return self.frames > 0

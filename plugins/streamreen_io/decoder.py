@@ -1,0 +1,111 @@
+"""The ``decoder`` node: video frames from a file or URL through PyAV."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from fractions import Fraction
+
+import av
+
+from streamreen import Caps, Frame, MediaError, Node, prop
+
+from ._media import open_input
+
+
+@dataclass
+class DecoderProps:
+    location: str = prop(doc="the video file or URL to read")
+    live: bool = prop(False, doc="pace frames at the file's native rate and stamp capture times, as a camera would")
+    loop: int = prop(1, min=0, doc="how many times to play the file through (0: forever)")
+    max_frames: int | None = prop(None, min=1, doc="stop after this many frames")
+
+
+class Decoder(Node):
+    """Decode video frames from a file or URL (PyAV), with their real timestamps.
+
+    Frames are RGB with the stream's pts and time base. When the file has audio and is played
+    once, downstream encoders can mux that audio through unchanged. A stream that is cut short
+    or corrupt part-way ends with a warning after the last good frame.
+    """
+
+    type_name = "decoder"
+    inputs: dict[str, Caps] = {}
+    Props = DecoderProps
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
+        p = self.props
+        container = open_input(p.location)
+        try:
+            stream = container.streams.video[0]
+            rate = stream.average_rate or stream.guessed_rate or Fraction(30)
+            self._time_base = stream.time_base or Fraction(1, 90000)
+            frames = stream.frames or None
+            self._stream_frames = frames
+            if frames is None and stream.duration is not None:
+                frames = int(round(float(stream.duration * self._time_base * rate)))
+            if frames is None and container.duration:
+                frames = int(round(container.duration / 1e6 * float(rate)))
+            if frames is not None and p.loop:
+                frames *= p.loop
+            elif p.loop == 0:
+                frames = None
+            if frames is not None and p.max_frames:
+                frames = min(frames, p.max_frames)
+            extra = {"frames": frames, "live": p.live, "source": p.location}
+            if container.streams.audio and p.loop == 1:
+                extra["audio"] = p.location
+            return Caps(width=stream.codec_context.width, height=stream.codec_context.height, rate=Fraction(rate), extra=extra)
+        finally:
+            container.close()
+
+    def generate(self) -> Iterator[Frame]:
+        p = self.props
+        rate = self.out_caps.rate if self.out_caps and self.out_caps.rate else Fraction(30)
+        tb = self._time_base
+        step = max(1, round(1 / (rate * tb)))
+        index, offset = 0, 0
+        clock_start: float | None = None
+        first_pts: int | None = None
+        passes = range(p.loop) if p.loop else itertools.count()
+        for _ in passes:
+            pass_start = index
+            container = open_input(p.location)
+            last = None
+            try:
+                stream = container.streams.video[0]
+                stream.thread_type = "AUTO"
+                try:
+                    for vf in container.decode(stream):
+                        pts = (vf.pts if vf.pts is not None else index * step) + offset
+                        last = pts
+                        capture = None
+                        if p.live:
+                            now = time.monotonic()
+                            if clock_start is None:
+                                clock_start, first_pts = now, pts
+                            due = clock_start + float((pts - first_pts) * tb)
+                            if due > now:
+                                time.sleep(due - now)
+                            capture = time.monotonic()
+                        yield Frame(vf.to_ndarray(format="rgb24"), index, pts, tb, capture)
+                        index += 1
+                        if p.max_frames and index >= p.max_frames:
+                            return
+                except (av.error.InvalidDataError, av.error.EOFError, av.error.OSError) as exc:
+                    if index == 0:
+                        raise MediaError(f"{p.location}: cannot decode any frame ({exc})") from exc
+                    self.post("warning", f"{p.location}: decoding stopped after frame {index - 1}: the stream is corrupt or cut short ({exc})")
+                    return
+            finally:
+                container.close()
+            if last is None:
+                if index == 0:
+                    raise MediaError(f"{p.location}: the video stream holds no frames")
+                return
+            expected = self._stream_frames
+            if expected and index - pass_start < expected - 1:
+                self.post("warning", f"{p.location}: the stream ended after {index - pass_start} of {expected} frames; the file is probably cut short")
+            offset = last + step

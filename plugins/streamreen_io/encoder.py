@@ -1,0 +1,99 @@
+"""The ``encoder`` and ``udpsink`` nodes: H.264 to an MP4 file, or MPEG-TS over UDP."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from fractions import Fraction
+
+from streamreen import Caps, Frame, Node, prop
+
+from ._media import PRESETS, VideoWriter, check_output_folder, output_format, part_path
+
+
+@dataclass
+class EncoderProps:
+    location: str = prop(doc="the file to write (.mp4, .mov or .mkv)")
+    crf: int = prop(20, min=0, max=51, doc="H.264 quality: lower is better and larger (x264 CRF)")
+    preset: str = prop("veryfast", choices=PRESETS, doc="x264 speed/size trade-off")
+    audio: bool = prop(True, doc="copy the source file's audio track through, in sync, when it has one")
+
+
+class Encoder(Node):
+    """Encode frames to H.264 in an MP4 (or MOV/MKV) file, muxing the source's audio through.
+
+    The file is written under a temporary name beside the target and renamed when it is
+    complete, so the output name never holds a half-written file. An interrupted or failed
+    run still finalizes what was encoded into a playable file. Odd frame sizes are padded
+    by one repeated row/column (4:2:0 needs even sides).
+    """
+
+    type_name = "encoder"
+    outputs: dict[str, Caps] = {}
+    Props = EncoderProps
+    drop_late = False
+
+    def configure(self, caps: dict[str, Caps]) -> None:
+        self._format = output_format(self.props.location)
+        check_output_folder(self.props.location)
+        upstream = caps["sink"]
+        self._rate = upstream.rate or Fraction(30)
+        self._audio = upstream.extra.get("audio") if self.props.audio else None
+        return None
+
+    def start(self) -> None:
+        self._part = part_path(self.props.location)
+        self._writer = VideoWriter(str(self._part), self._format, rate=self._rate, crf=self.props.crf,
+                                   preset=self.props.preset, audio_from=self._audio)
+
+    def process(self, frame: Frame, pad: str) -> None:
+        self._writer.write(frame.image, frame.pts, frame.time_base)
+
+    def stop(self) -> None:
+        try:
+            wrote = self._writer.close()
+        except Exception:
+            self._part.unlink(missing_ok=True)
+            raise
+        if wrote:
+            os.replace(self._part, self.props.location)
+            audio = f", {self._writer.audio_packets} audio packets" if self._writer.audio_packets else ""
+            self.post("info", f"wrote {self.props.location} ({self._writer.frames} frames{audio})")
+        else:
+            self._part.unlink(missing_ok=True)
+            self.post("warning", f"no frame reached the encoder; {self.props.location} was not written")
+
+
+@dataclass
+class UdpSinkProps:
+    host: str = prop("127.0.0.1", doc="where to send the stream")
+    port: int = prop(5000, min=1, max=65535, doc="UDP port")
+    crf: int = prop(23, min=0, max=51, doc="H.264 quality (x264 CRF)")
+    preset: str = prop("ultrafast", choices=PRESETS, doc="x264 speed/size trade-off")
+
+
+class UdpSink(Node):
+    """Stream frames as H.264 in MPEG-TS over UDP, for live viewing with any player.
+
+    Watch with e.g. ``ffplay udp://127.0.0.1:5000`` or ``vlc udp://@:5000``. x264 runs with
+    ``tune=zerolatency``.
+    """
+
+    type_name = "udpsink"
+    outputs: dict[str, Caps] = {}
+    Props = UdpSinkProps
+
+    def configure(self, caps: dict[str, Caps]) -> None:
+        self._rate = caps["sink"].rate or Fraction(30)
+        return None
+
+    def start(self) -> None:
+        url = f"udp://{self.props.host}:{self.props.port}?pkt_size=1316"
+        self._writer = VideoWriter(url, "mpegts", rate=self._rate, crf=self.props.crf, preset=self.props.preset,
+                                   codec_options={"tune": "zerolatency"})
+
+    def process(self, frame: Frame, pad: str) -> None:
+        self._writer.write(frame.image, frame.pts, frame.time_base)
+
+    def stop(self) -> None:
+        self._writer.close()

@@ -1,0 +1,50 @@
+"""streamreen: a streaming, GStreamer-style frame-processing framework.
+
+The core knows nothing about faces: frames, caps, nodes, a registry, pipeline loading and
+validation, a threaded scheduler, a bus. Nodes come from plugins (``streamreen.nodes``
+entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
+"""
+
+from ._bus import MESSAGE_KINDS, Bus, Message
+from ._caps import Caps
+from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
+from ._frame import CHANNEL_ORDER, EOS, Frame
+from ._graph import Graph, Link
+from ._load import launch_pipeline, load_pipeline
+from ._node import Node
+from ._props import NoProps, prop
+from ._registry import ENTRY_POINT_GROUP, Registry, default_registry
+from ._scheduler import Pipeline
+from ._stats import NodeStats, RunReport
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CHANNEL_ORDER",
+    "ENTRY_POINT_GROUP",
+    "EOS",
+    "MESSAGE_KINDS",
+    "Bus",
+    "Caps",
+    "Frame",
+    "Graph",
+    "Link",
+    "MediaError",
+    "Message",
+    "Node",
+    "NodeError",
+    "NodeStats",
+    "NoProps",
+    "Pipeline",
+    "PipelineError",
+    "PluginError",
+    "Problem",
+    "Registry",
+    "RunReport",
+    "StreamreenError",
+    "default_registry",
+    "launch_pipeline",
+    "load_pipeline",
+    "media_error",
+    "prop",
+]

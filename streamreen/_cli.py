@@ -1,0 +1,263 @@
+"""The ``streamreen`` command: run, launch, inspect, graph (and commands plugins add).
+
+Exit codes: 0 done, 1 runtime failure, 2 bad pipeline or bad usage, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import logging
+import re
+import signal
+import sys
+from collections.abc import Sequence
+
+from ._dot import write_graph
+from ._errors import NodeError, PipelineError, PluginError, StreamreenError
+from ._graph import Graph
+from ._load import launch_pipeline, load_pipeline
+from ._progress import Console
+from ._props import prop_infos
+from ._registry import Registry, default_registry
+from ._scheduler import Pipeline
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+COMMAND_GROUP = "streamreen.commands"
+
+
+def _latency(text: str) -> float:
+    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(ms|s)?\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"expected milliseconds like 500 or 500ms or 0.5s, found {text!r}")
+    value = float(m.group(1))
+    return value * 1000.0 if m.group(2) == "s" else value
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plugin-path", action="append", default=[], metavar="DIR", help="also load plugins from this folder (repeatable)")
+    p.add_argument("-v", "--verbose", action="store_true", help="show tracebacks, drops and latency details")
+    p.add_argument("-q", "--quiet", action="store_true", help="show errors only")
+
+
+def _run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--stats", action="store_true", help="print a per-node table and the latency distribution at the end")
+    p.add_argument("--max-latency", type=_latency, metavar="MS", help="live latency budget (default 500 ms for live pipelines)")
+    p.add_argument("--queue-size", type=int, metavar="N", help="frames per link queue (default 4, live 2)")
+    _common(p)
+
+
+def build_parser(commands: Sequence[importlib.metadata.EntryPoint] = ()) -> argparse.ArgumentParser:
+    """The argument parser, with the sub-commands that plugins register."""
+    parser = argparse.ArgumentParser(prog="streamreen", description="Run streaming frame-processing pipelines.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    p = sub.add_parser("run", help="run a YAML pipeline file", description="Run a YAML pipeline file; key=value sets its parameters.")
+    p.add_argument("pipeline", help="the pipeline file")
+    p.add_argument("params", nargs="*", metavar="key=value", help="pipeline parameters")
+    _run_options(p)
+    p.set_defaults(handler=_cmd_run)
+
+    p = sub.add_parser("launch", help="run a one-line pipeline", description='Run a one-line pipeline, e.g. "decoder location=in.mp4 ! encoder location=out.mp4".')
+    p.add_argument("description", nargs="+", help="nodes joined by '!'")
+    _run_options(p)
+    p.set_defaults(handler=_cmd_launch)
+
+    p = sub.add_parser("inspect", help="list nodes, or describe one", description="List every node, or show one node's pads, caps, properties and latency.")
+    p.add_argument("node", nargs="?", help="a node type")
+    _common(p)
+    p.set_defaults(handler=_cmd_inspect)
+
+    p = sub.add_parser("graph", help="draw a pipeline as Graphviz DOT/SVG/PNG", description="Write a pipeline's graph; .svg/.png need Graphviz's dot.")
+    p.add_argument("pipeline", help="the pipeline file")
+    p.add_argument("params", nargs="*", metavar="key=value", help="pipeline parameters")
+    p.add_argument("-o", "--output", required=True, help="output file (.dot, .svg or .png)")
+    _common(p)
+    p.set_defaults(handler=_cmd_graph)
+
+    for ep in commands:
+        ep.load()(sub)
+    return parser
+
+
+def _setup_logging(args: argparse.Namespace) -> None:
+    level = logging.DEBUG if args.verbose else (logging.ERROR if args.quiet else logging.WARNING)
+    logging.basicConfig(level=level, format="%(name)s: %(message)s", stream=sys.stderr)
+
+
+def _verbosity(args: argparse.Namespace) -> int:
+    return 0 if args.quiet else (2 if args.verbose else 1)
+
+
+def _registry(args: argparse.Namespace) -> Registry:
+    return default_registry(args.plugin_path)
+
+
+def _params(items: Sequence[str]) -> dict[str, str]:
+    params = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise PipelineError(f"parameters are key=value, found {item!r}")
+        params[key] = value
+    return params
+
+
+def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
+    """Run a validated graph the way the CLI does: console, signals, stats, exit code."""
+    pipeline = Pipeline(graph, max_latency_ms=args.max_latency, queue_size=args.queue_size)
+    console = Console(_verbosity(args))
+    pipeline.bus.subscribe(console)
+    signals = {"count": 0}
+
+    def on_signal(signum: int, _frame: object) -> None:
+        signals["count"] += 1
+        if signals["count"] == 1:
+            _info(console, "interrupted: ending the streams and finishing the outputs (again to abort)")
+            pipeline.request_stop()
+        else:
+            pipeline.abort()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        report = pipeline.run()
+    except NodeError as exc:
+        console.close()
+        if args.stats and getattr(exc, "report", None) is not None:
+            print(exc.report.table(), file=sys.stderr)
+        if not args.verbose:
+            print("(run with -v for the traceback)", file=sys.stderr)
+        return EXIT_FAILURE
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        console.close()
+    if args.stats:
+        print(report.table(), file=sys.stderr)
+    if not args.quiet:
+        fps = sum(n.frames_in for n in report.nodes if not graph.nodes[n.name].outputs) / max(report.elapsed, 1e-9)
+        state = "interrupted" if report.interrupted else "done"
+        dropped = f", {report.dropped} frames dropped" if report.dropped else ""
+        print(f"{state} in {report.elapsed:.1f} s ({fps:.1f} frames/s at the sinks{dropped})", file=sys.stderr)
+    return EXIT_INTERRUPTED if report.interrupted else EXIT_OK
+
+
+def _info(console: Console, text: str) -> None:
+    from ._bus import Message
+
+    console(Message("info", text))
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
+    return run_graph_cli(graph, args)
+
+
+def _cmd_launch(args: argparse.Namespace) -> int:
+    graph = launch_pipeline(" ".join(args.description), registry=_registry(args))
+    return run_graph_cli(graph, args)
+
+
+def _cmd_graph(args: argparse.Namespace) -> int:
+    graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
+    try:
+        path = write_graph(graph, args.output)
+    except FileNotFoundError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        print(f"error: cannot write {args.output}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if not args.quiet:
+        print(f"wrote {path}", file=sys.stderr)
+    return EXIT_OK
+
+
+def describe_node(registry: Registry, type_name: str) -> str:
+    """What ``streamreen inspect NODE`` prints."""
+    cls = registry.get(type_name)
+    lines = [f"{cls.type_name}: {cls.summary()}", f"  from {registry.origin(type_name)}"]
+    body = (cls.__doc__ or "").strip().splitlines()[1:]
+    text = "\n".join(line.strip() for line in body).strip()
+    if text:
+        lines += ["", *("  " + line for line in text.splitlines())]
+    lines.append("")
+    lines.append("Pads:")
+    for pad, caps in cls.inputs.items():
+        kind = "request input" if pad.endswith("_%u") else "input"
+        lines.append(f"  {pad:<12} {kind:<14} {caps.describe()}")
+    for pad, caps in cls.outputs.items():
+        extra = " (may feed several links)" if cls.fan_out else ""
+        provides = f" + meta {','.join(sorted(cls.provides))}" if cls.provides else ""
+        lines.append(f"  {pad:<12} {'output':<14} {caps.describe()}{provides}{extra}")
+    lines.append("")
+    lines.append("Properties:")
+    infos = prop_infos(cls.Props)
+    if not infos:
+        lines.append("  (none)")
+    for info in infos:
+        default = "required" if info.required else f"default {info.default!r}"
+        bounds = []
+        if info.min is not None:
+            bounds.append(f">= {info.min:g}")
+        if info.max is not None:
+            bounds.append(f"<= {info.max:g}")
+        if info.choices:
+            bounds.append("one of " + ", ".join(map(str, info.choices)))
+        extra = f"; {'; '.join(bounds)}" if bounds else ""
+        lines.append(f"  {info.name} ({info.type_name}, {default}{extra})")
+        lines.append(f"      {info.doc}")
+    lines.append("")
+    node = cls() if not any(i.required for i in infos) else None
+    if node is not None:
+        lines.append(f"Latency: lookahead {node.lookahead()} frames with default properties")
+    else:
+        lines.append("Latency: depends on the properties")
+    return "\n".join(lines)
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    registry = _registry(args)
+    if args.node:
+        try:
+            print(describe_node(registry, args.node))
+        except LookupError as exc:
+            print(f"error: {exc.args[0]}", file=sys.stderr)
+            return EXIT_USAGE
+        return EXIT_OK
+    width = max((len(n) for n in registry.names()), default=0)
+    for name in registry.names():
+        print(f"{name:<{width}}  {registry.get(name).summary()}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``streamreen`` command; returns the exit code."""
+    try:
+        commands = list(importlib.metadata.entry_points(group=COMMAND_GROUP))
+        parser = build_parser(commands)
+    except Exception as exc:
+        print(f"error: cannot load a command plugin: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0) and EXIT_USAGE
+    _setup_logging(args)
+    try:
+        return int(args.handler(args))
+    except PipelineError as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+    except (PluginError, StreamreenError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE if isinstance(exc, (PluginError, ValueError)) else EXIT_FAILURE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

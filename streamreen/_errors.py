@@ -1,0 +1,85 @@
+"""The exception tree.
+
+::
+
+    StreamreenError                       every error streamreen raises
+    ├── PipelineError (ValueError)        the pipeline is invalid; carries every Problem found
+    ├── PluginError (TypeError)           a node class or plugin is malformed (at registration)
+    ├── MediaError (ValueError)           a file or device cannot be opened or read
+    └── NodeError (RuntimeError)          a node failed while frames were moving
+
+Backend errors (PyAV, OpenCV, onnxruntime) are translated in one place, :func:`media_error`,
+always chained with ``raise ... from exc`` so the original stays in the traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class StreamreenError(Exception):
+    """Base class of every error streamreen raises."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a pipeline: where it is, what was expected, what was found."""
+
+    message: str
+    file: str | None = None
+    line: int | None = None
+    node: str | None = None
+    prop: str | None = None
+    hint: str | None = None
+
+    def __str__(self) -> str:
+        where = ""
+        if self.file:
+            where = self.file + (f":{self.line}" if self.line else "") + ": "
+        elif self.line:
+            where = f"line {self.line}: "
+        subject = ""
+        if self.node and self.prop:
+            subject = f"node '{self.node}', property '{self.prop}': "
+        elif self.node:
+            subject = f"node '{self.node}': "
+        text = where + subject + self.message
+        return text + (f" ({self.hint})" if self.hint else "")
+
+
+class PipelineError(StreamreenError, ValueError):
+    """Raised when a pipeline description is invalid. ``problems`` lists every one found."""
+
+    def __init__(self, problems: list[Problem] | Problem | str):
+        if isinstance(problems, str):
+            problems = [Problem(problems)]
+        elif isinstance(problems, Problem):
+            problems = [problems]
+        self.problems = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class PluginError(StreamreenError, TypeError):
+    """Raised when a node class or a plugin cannot be registered; says what is wrong with it."""
+
+
+class MediaError(StreamreenError, ValueError):
+    """Raised when a file, stream or device cannot be opened, decoded or written."""
+
+
+class NodeError(StreamreenError, RuntimeError):
+    """Raised by a running pipeline when a node fails; names the node and the frame."""
+
+    def __init__(self, node: str, frame_index: int | None, cause: BaseException, traceback: str = ""):
+        self.node = node
+        self.frame_index = frame_index
+        self.cause = cause
+        self.traceback = traceback
+        at = f" at frame {frame_index}" if frame_index is not None else ""
+        super().__init__(f"node '{node}' failed{at}: {type(cause).__name__}: {cause}")
+
+
+def media_error(what: str, exc: BaseException) -> MediaError:
+    """Translate a backend exception (PyAV, OpenCV, OS) into a :class:`MediaError`."""
+    reason = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    return MediaError(f"{what}: {reason}")

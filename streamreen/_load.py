@@ -1,0 +1,25 @@
+"""Loading a pipeline from a YAML file or a launch line into a validated graph."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ._graph import Graph, build_graph
+from ._launch import parse_launch
+from ._registry import Registry, default_registry
+from ._yaml_loader import load_yaml, substitute
+
+
+def load_pipeline(path: str | Path, params: Mapping[str, Any] | None = None, *, registry: Registry | None = None) -> Graph:
+    """Read, substitute ``params`` into, and validate a YAML pipeline file.
+
+    Raises PipelineError listing every problem (file, line, node, property)."""
+    spec = substitute(load_yaml(path), dict(params or {}))
+    return build_graph(spec, registry if registry is not None else default_registry())
+
+
+def launch_pipeline(description: str, *, registry: Registry | None = None) -> Graph:
+    """Parse and validate a one-line pipeline (``decoder location=a.mp4 ! encoder ...``)."""
+    return build_graph(parse_launch(description), registry if registry is not None else default_registry())

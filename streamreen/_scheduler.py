@@ -1,0 +1,372 @@
+"""Running a graph: one thread per node, a bounded inbox per input link, a bus.
+
+Threading model. Every node runs in its own thread. numpy, OpenCV and PyAV release the GIL
+in their heavy calls, so a chain of nodes uses both cores as a pipeline: while the encoder
+compresses frame t, the decoder already decodes t+1. Every link has a bounded queue:
+
+* file mode: ``block`` on every link: nothing is lost, a slow node slows its upstream;
+* live mode (any source is live): links out of a live source default to ``drop-oldest``, so
+  the source never waits, and a frame older than the latency budget (``max_latency_ms``,
+  measured from its capture time) is dropped before a node spends time on it. Every drop is
+  counted per node and reason and posted on the bus.
+
+Nodes are started in the calling thread in topological order before any frame moves and
+stopped there after every thread has ended, so ``start``/``stop`` never race ``process``.
+A failure anywhere closes every inbox at once; threads see it at their next queue operation.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Iterable
+from typing import Any
+
+from ._bus import Bus, Message
+from ._errors import NodeError, PipelineError, Problem
+from ._frame import EOS, Frame
+from ._graph import Graph
+from ._node import Node
+from ._stats import NodeStats, RunReport
+
+DEFAULT_QUEUE_SIZE = 4
+LIVE_QUEUE_SIZE = 2
+DEFAULT_LIVE_BUDGET_MS = 500.0
+JOIN_TIMEOUT = 10.0
+
+
+class _Aborted(Exception):
+    """The pipeline is shutting down; a thread leaves its loop."""
+
+
+class Inbox:
+    """The bounded input queues of one node, one per linked pad, behind one condition."""
+
+    def __init__(self, limits: dict[str, tuple[str, int]]):
+        self._cond = threading.Condition()
+        self._queues: dict[str, deque[tuple[int, Any]]] = {pad: deque() for pad in limits}
+        self._limits = limits
+        self._seq = 0
+        self._closed = False
+        self.peak = 0
+
+    def put(self, pad: str, item: Any) -> str | None:
+        """Queue ``item`` on ``pad``; returns a drop reason when the policy dropped a frame."""
+        with self._cond:
+            if self._closed:
+                raise _Aborted
+            q = self._queues[pad]
+            policy, size = self._limits[pad]
+            dropped = None
+            if item is not EOS and len(q) >= size:
+                if policy == "block":
+                    while len(q) >= size and not self._closed:
+                        self._cond.wait()
+                    if self._closed:
+                        raise _Aborted
+                elif policy == "drop-newest":
+                    return "queue full (drop-newest)"
+                else:
+                    q.popleft()
+                    dropped = "queue full (drop-oldest)"
+            self._seq += 1
+            q.append((self._seq, item))
+            if item is not EOS and len(q) > self.peak:
+                self.peak = len(q)
+            self._cond.notify_all()
+            return dropped
+
+    def get(self) -> tuple[str, Any]:
+        """The oldest queued item over all pads, waiting for one; raises _Aborted on close."""
+        with self._cond:
+            while True:
+                if self._closed:
+                    raise _Aborted
+                best: str | None = None
+                for pad, q in self._queues.items():
+                    if q and (best is None or q[0][0] < self._queues[best][0][0]):
+                        best = pad
+                if best is not None:
+                    item = self._queues[best].popleft()[1]
+                    self._cond.notify_all()
+                    return best, item
+                self._cond.wait()
+
+    def close(self) -> None:
+        """Wake every waiter; further puts and gets raise _Aborted."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+
+class _Runtime:
+    """A node's running state: inbox, open input pads, stats, current frame."""
+
+    def __init__(self, node: Node, limits: dict[str, tuple[str, int]]):
+        self.node = node
+        self.inbox = Inbox(limits) if limits else None
+        self.open_pads = set(limits)
+        self.stats = NodeStats(node.name, node.type_name)
+        self.outputs: list[tuple[_Runtime, str]] = []
+        self.current: int | None = None
+        self.thread: threading.Thread | None = None
+        self.started = False
+
+
+class Pipeline:
+    """A validated graph, ready to run once.
+
+    Parameters
+    ----------
+    graph : the validated graph (see :func:`streamreen.load_pipeline`).
+    max_latency_ms : live budget from capture to output. Defaults to 500 ms for live
+        pipelines; a live pipeline whose declared lookahead exceeds it is refused here.
+    queue_size : frames per link queue (default 4 in file mode, 2 in live mode).
+    """
+
+    def __init__(self, graph: Graph, *, max_latency_ms: float | None = None, queue_size: int | None = None):
+        self.graph = graph
+        self.bus = Bus()
+        self.live = graph.live
+        self.declared_latency_ms, self.latency_parts = graph.lookahead_ms()
+        if max_latency_ms is None and self.live:
+            max_latency_ms = DEFAULT_LIVE_BUDGET_MS
+        self.max_latency_ms = max_latency_ms
+        if max_latency_ms is not None and self.declared_latency_ms > max_latency_ms:
+            parts = ", ".join(f"{name} {ms:.0f} ms" for name, ms in self.latency_parts)
+            raise PipelineError(
+                Problem(
+                    f"the declared lookahead of {self.declared_latency_ms:.0f} ms ({parts}) does not fit the "
+                    f"latency budget of {max_latency_ms:.0f} ms; raise --max-latency or shrink the windows",
+                    graph.file,
+                )
+            )
+        self.queue_size = queue_size or (LIVE_QUEUE_SIZE if self.live else DEFAULT_QUEUE_SIZE)
+        self._stopping = threading.Event()
+        self._aborted = threading.Event()
+        self._error: NodeError | None = None
+        self._error_lock = threading.Lock()
+        self._latencies: list[float] = []
+        self._ran = False
+        self._runtimes = self._wire()
+
+    # -- set-up ------------------------------------------------------------------
+    def _wire(self) -> dict[str, _Runtime]:
+        runtimes: dict[str, _Runtime] = {}
+        for name, node in self.graph.nodes.items():
+            limits = {}
+            for link in self.graph.inputs_of(name):
+                upstream = self.graph.nodes[link.src]
+                default = "block"
+                if self.live and upstream.is_source() and upstream.out_caps and upstream.out_caps.extra.get("live"):
+                    default = "drop-oldest"
+                override = node.inbox_policy()
+                policy = link.policy or (override[0] if override else default)
+                size = link.size or (override[1] if override else self.queue_size)
+                limits[link.dst_pad] = (policy, size)
+            runtimes[name] = _Runtime(node, limits)
+            node._post = self._poster(name)
+        for link in self.graph.links:
+            runtimes[link.src].outputs.append((runtimes[link.dst], link.dst_pad))
+        return runtimes
+
+    def _poster(self, name: str):
+        def post(kind: str, text: str, data: dict[str, Any]) -> None:
+            self.bus.post(Message(kind, text, name, data))
+
+        return post
+
+    # -- control -----------------------------------------------------------------
+    def request_stop(self) -> None:
+        """Graceful stop (Ctrl-C): sources end their streams, everything queued drains."""
+        self._stopping.set()
+
+    def abort(self) -> None:
+        """Immediate stop: every queue closes; nodes are still stopped (outputs finalized)."""
+        self._stopping.set()
+        self._aborted.set()
+        for rt in self._runtimes.values():
+            if rt.inbox is not None:
+                rt.inbox.close()
+
+    @property
+    def interrupted(self) -> bool:
+        """True once :meth:`request_stop` or :meth:`abort` was called."""
+        return self._stopping.is_set()
+
+    def stats(self) -> list[NodeStats]:
+        """Live per-node statistics (queue peaks filled in)."""
+        for rt in self._runtimes.values():
+            if rt.inbox is not None:
+                rt.stats.queue_peak = rt.inbox.peak
+        return [rt.stats for rt in self._runtimes.values()]
+
+    # -- running -----------------------------------------------------------------
+    def run(self, *, progress_interval: float = 0.5) -> RunReport:
+        """Run to the end of every stream. Messages are dispatched to bus subscribers in
+        this thread. Raises NodeError (with ``.report``) when a node fails."""
+        if self._ran:
+            raise RuntimeError("a Pipeline runs once; load it again to run again")
+        self._ran = True
+        t0 = time.monotonic()
+        self.bus.post(Message("latency", f"declared lookahead {self.declared_latency_ms:.0f} ms", None,
+                              {"declared_ms": self.declared_latency_ms, "parts": self.latency_parts,
+                               "budget_ms": self.max_latency_ms}))
+        try:
+            self._start_all()
+            for rt in self._runtimes.values():
+                target = self._run_source if rt.node.is_source() else self._run_filter
+                rt.thread = threading.Thread(target=target, args=(rt,), name=f"streamreen:{rt.node.name}", daemon=True)
+                rt.thread.start()
+            next_progress = time.monotonic() + progress_interval
+            while any(rt.thread.is_alive() for rt in self._runtimes.values() if rt.thread):
+                self.bus.dispatch(timeout=0.05)
+                if self._error is not None and not self._aborted.is_set():
+                    self.abort()
+                if time.monotonic() >= next_progress:
+                    self._post_progress(t0)
+                    next_progress += progress_interval
+            self._join()
+        finally:
+            self._stop_all()
+        report = RunReport(self.stats(), list(self._latencies), time.monotonic() - t0,
+                           interrupted=self.interrupted and self._error is None, error=self._error,
+                           declared_latency_ms=self.declared_latency_ms)
+        self.bus.post(Message("stats", report.table(), None, {"report": report}))
+        if self._error is None:
+            self.bus.post(Message("eos", "end of stream", None))
+        self.bus.dispatch()
+        if self._error is not None:
+            self._error.report = report  # type: ignore[attr-defined]
+            raise self._error
+        return report
+
+    def _start_all(self) -> None:
+        for rt in self._runtimes.values():
+            try:
+                rt.node.start()
+            except Exception as exc:
+                self._fail(rt, exc, during="start")
+                raise self._error from exc  # type: ignore[misc]
+            rt.started = True
+
+    def _join(self) -> None:
+        deadline = time.monotonic() + JOIN_TIMEOUT
+        for rt in self._runtimes.values():
+            if rt.thread is not None:
+                rt.thread.join(max(0.0, deadline - time.monotonic()))
+                if rt.thread.is_alive():
+                    self.bus.post(Message("warning", f"node '{rt.node.name}' did not finish within {JOIN_TIMEOUT:.0f} s of the stop; left running", rt.node.name))
+
+    def _stop_all(self) -> None:
+        for rt in reversed(list(self._runtimes.values())):
+            if not rt.started or (rt.thread is not None and rt.thread.is_alive()):
+                continue
+            try:
+                rt.node.stop()
+            except Exception as exc:
+                self._fail(rt, exc, during="stop")
+            rt.started = False
+
+    def _fail(self, rt: _Runtime, exc: BaseException, during: str = "process") -> None:
+        tb = "".join(traceback.format_exception(exc))
+        frame = rt.current if during == "process" else None
+        error = NodeError(rt.node.name, frame, exc, tb)
+        with self._error_lock:
+            if self._error is None:
+                self._error = error
+        self.bus.post(Message("error", str(error), rt.node.name, {"traceback": tb, "frame": frame, "during": during}))
+        self._stopping.set()
+        if during == "process":
+            self.abort()
+
+    def _drop(self, rt: _Runtime, reason: str, frame: Any) -> None:
+        rt.stats.drops[reason] += 1
+        index = frame.index if isinstance(frame, Frame) else None
+        self.bus.post(Message("dropped", f"dropped frame {index} ({reason})", rt.node.name, {"reason": reason, "frame": index}))
+
+    def _emit(self, rt: _Runtime, out: Any) -> None:
+        if out is None:
+            return
+        frames: Iterable[Frame] = (out,) if isinstance(out, Frame) else out
+        for frame in frames:
+            rt.stats.frames_out += 1
+            for downstream, pad in rt.outputs:
+                reason = downstream.inbox.put(pad, frame)  # type: ignore[union-attr]
+                if reason is not None:
+                    self._drop(downstream, reason, frame)
+
+    def _send_eos(self, rt: _Runtime) -> None:
+        for downstream, pad in rt.outputs:
+            downstream.inbox.put(pad, EOS)  # type: ignore[union-attr]
+
+    def _run_source(self, rt: _Runtime) -> None:
+        gen = None
+        try:
+            gen = rt.node.generate()
+            for frame in gen:
+                if self._stopping.is_set():
+                    break
+                rt.current = frame.index
+                if not frame.born:
+                    frame.born = time.monotonic()
+                self._emit(rt, frame)
+            if gen is not None:
+                gen.close()
+            self._send_eos(rt)
+        except _Aborted:
+            pass
+        except BaseException as exc:
+            self._fail(rt, exc)
+
+    def _run_filter(self, rt: _Runtime) -> None:
+        node, inbox = rt.node, rt.inbox
+        assert inbox is not None
+        budget = self.max_latency_ms / 1000.0 if (self.live and self.max_latency_ms) else None
+        is_sink = not rt.outputs
+        try:
+            while True:
+                pad, item = inbox.get()
+                if item is EOS:
+                    rt.open_pads.discard(pad)
+                    if not rt.open_pads:
+                        rt.current = None
+                        self._emit(rt, node.flush())
+                        self._send_eos(rt)
+                        return
+                    continue
+                rt.stats.frames_in += 1
+                rt.current = item.index
+                if budget is not None and node.drop_late and item.capture_time is not None:
+                    if time.monotonic() - item.capture_time > budget:
+                        self._drop(rt, "late", item)
+                        continue
+                start = time.perf_counter()
+                out = node.process(item, pad)
+                if out is not None and not isinstance(out, Frame):
+                    out = list(out)
+                rt.stats.times.append(time.perf_counter() - start)
+                self._emit(rt, out)
+                if is_sink:
+                    origin = item.capture_time if item.capture_time is not None else item.born
+                    self._latencies.append(time.monotonic() - origin)
+        except _Aborted:
+            pass
+        except BaseException as exc:
+            self._fail(rt, exc)
+
+    def _post_progress(self, t0: float) -> None:
+        sinks = [rt for rt in self._runtimes.values() if not rt.outputs]
+        sources = [rt for rt in self._runtimes.values() if rt.node.is_source()]
+        done = max((rt.stats.frames_in for rt in sinks), default=0)
+        produced = sum(rt.stats.frames_out for rt in sources)
+        totals = [rt.node.out_caps.extra.get("frames") for rt in sources if rt.node.out_caps]
+        total = totals[0] if len(totals) == 1 else None
+        recent = self._latencies[-30:]
+        self.bus.post(Message("progress", f"{done} frames", None, {
+            "done": done, "total": total, "produced": produced, "elapsed": time.monotonic() - t0,
+            "latency_ms": 1000.0 * sorted(recent)[len(recent) // 2] if recent else None,
+            "dropped": sum(rt.stats.dropped for rt in self._runtimes.values()), "live": self.live,
+        }))

@@ -1,0 +1,221 @@
+"""Reading YAML pipeline files, with the line of every value kept for error messages.
+
+The file is read with PyYAML's safe loader only: plain data, no Python objects. Format::
+
+    description: what the pipeline does
+    params:
+      input: {help: the video to read}              # no default: required
+      output: {default: out.mp4, help: the file to write}
+    nodes:
+      src: {type: decoder, location: "${input}"}
+      enc: {type: encoder, location: "${output}"}
+    links:
+      - src -> enc                                  # or "a -> b -> c", "t.src -> sbs.sink_0"
+      - {from: a, to: b, policy: drop-oldest, size: 2}
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ._errors import PipelineError, Problem
+from ._spec import LINK_POLICIES, LinkSpec, NodeSpec, ParamSpec, PipelineSpec
+from ._suggest import did_you_mean
+
+_TOP_KEYS = ("description", "params", "nodes", "links")
+_PARAM_KEYS = ("help", "default")
+_REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+def _line(node: yaml.Node) -> int:
+    return node.start_mark.line + 1
+
+
+class _Reader:
+    def __init__(self, file: str):
+        self.file = file
+        self.problems: list[Problem] = []
+        self._loader = yaml.SafeLoader("")
+
+    def problem(self, message: str, line: int | None, node: str | None = None, prop: str | None = None, hint: str | None = None) -> None:
+        self.problems.append(Problem(message, self.file, line, node, prop, hint))
+
+    def value(self, node: yaml.Node) -> Any:
+        return self._loader.construct_object(node, deep=True)
+
+    def mapping(self, node: yaml.Node, what: str) -> list[tuple[str, yaml.Node, int]]:
+        if not isinstance(node, yaml.MappingNode):
+            self.problem(f"{what} must be a mapping, found {self.value(node)!r}", _line(node))
+            return []
+        items = []
+        seen: set[str] = set()
+        for key_node, value_node in node.value:
+            key = str(self.value(key_node))
+            if key in seen:
+                self.problem(f"duplicate key '{key}' in {what}", _line(key_node))
+            seen.add(key)
+            items.append((key, value_node, _line(key_node)))
+        return items
+
+
+def load_yaml(path: str | Path) -> PipelineSpec:
+    """Parse a pipeline file into a :class:`PipelineSpec`. Unreadable or malformed files raise
+    PipelineError; other problems are kept in ``spec.problems`` for validation to report."""
+    file = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PipelineError(Problem(f"pipeline file not found: {file}")) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PipelineError(Problem(f"cannot read pipeline file {file}: {exc}")) from None
+    return parse_yaml(text, file)
+
+
+def parse_yaml(text: str, file: str = "<string>") -> PipelineSpec:
+    """Parse pipeline YAML text (see the module docstring); problems go to ``spec.problems``."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark else None
+        reason = getattr(exc, "problem", None) or str(exc)
+        raise PipelineError(Problem(f"not valid YAML: {reason}", file, line)) from None
+    r = _Reader(file)
+    if root is None:
+        raise PipelineError(Problem("the pipeline file is empty; it needs 'nodes' and 'links'", file))
+    spec = PipelineSpec(nodes=[], links=[], file=file)
+    sections: dict[str, yaml.Node] = {}
+    for key, value_node, line in r.mapping(root, "the pipeline file"):
+        if key not in _TOP_KEYS:
+            r.problem(f"unknown section '{key}' (expected {', '.join(_TOP_KEYS)})", line, hint=did_you_mean(key, _TOP_KEYS))
+        else:
+            sections[key] = value_node
+    if "description" in sections:
+        spec.description = str(r.value(sections["description"]) or "").strip()
+    if "params" in sections:
+        _read_params(r, sections["params"], spec)
+    if "nodes" not in sections:
+        r.problem("the pipeline has no 'nodes' section", None)
+    else:
+        _read_nodes(r, sections["nodes"], spec)
+    if "links" in sections:
+        _read_links(r, sections["links"], spec)
+    elif len(spec.nodes) > 1:
+        r.problem("the pipeline has several nodes but no 'links' section", None)
+    spec.problems = r.problems
+    return spec
+
+
+def _read_params(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
+    for name, value_node, line in r.mapping(node, "'params'"):
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            r.problem(f"parameter name '{name}' must be a plain identifier", line)
+            continue
+        fields = dict((k, (v, ln)) for k, v, ln in r.mapping(value_node, f"parameter '{name}'"))
+        for key, (_, ln) in fields.items():
+            if key not in _PARAM_KEYS:
+                r.problem(f"parameter '{name}': unknown key '{key}' (expected help, default)", ln, hint=did_you_mean(key, _PARAM_KEYS))
+        if "help" not in fields:
+            r.problem(f"parameter '{name}' needs a 'help' text", line)
+        help_text = str(r.value(fields["help"][0])) if "help" in fields else ""
+        required = "default" not in fields
+        default = None if required else r.value(fields["default"][0])
+        spec.params[name] = ParamSpec(name, help_text, default, required, line)
+
+
+def _read_nodes(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
+    for name, value_node, line in r.mapping(node, "'nodes'"):
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_-]*", name):
+            r.problem(f"node name '{name}' must start with a letter and hold only letters, digits, _ and -", line)
+            continue
+        props: dict[str, tuple[Any, int | None]] = {}
+        type_name = None
+        for key, prop_node, prop_line in r.mapping(value_node, f"node '{name}'"):
+            if key == "type":
+                type_name = str(r.value(prop_node))
+            else:
+                props[key] = (r.value(prop_node), _line(prop_node))
+        if type_name is None:
+            r.problem("has no 'type'", line, node=name)
+            continue
+        spec.nodes.append(NodeSpec(name, type_name, props, line))
+
+
+def _endpoint(text: str) -> tuple[str, str | None]:
+    name, _, pad = text.strip().partition(".")
+    return name, (pad or None)
+
+
+def _read_links(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
+    if not isinstance(node, yaml.SequenceNode):
+        r.problem("'links' must be a list", _line(node))
+        return
+    for item in node.value:
+        line = _line(item)
+        if isinstance(item, yaml.ScalarNode):
+            parts = [p for p in str(r.value(item)).split("->")]
+            if len(parts) < 2 or not all(p.strip() for p in parts):
+                r.problem(f"a link reads 'a -> b', found {r.value(item)!r}", line)
+                continue
+            for a, b in zip(parts, parts[1:]):
+                (src, sp), (dst, dp) = _endpoint(a), _endpoint(b)
+                spec.links.append(LinkSpec(src, dst, sp, dp, line=line))
+            continue
+        fields = {k: (r.value(v), ln) for k, v, ln in r.mapping(item, "a link")}
+        for key, (_, ln) in fields.items():
+            if key not in ("from", "to", "policy", "size"):
+                r.problem(f"unknown link key '{key}' (expected from, to, policy, size)", ln, hint=did_you_mean(key, ("from", "to", "policy", "size")))
+        if "from" not in fields or "to" not in fields:
+            r.problem("a link needs 'from' and 'to'", line)
+            continue
+        policy = fields.get("policy", (None, None))[0]
+        if policy is not None and policy not in LINK_POLICIES:
+            r.problem(f"link policy must be one of {', '.join(LINK_POLICIES)}, found {policy!r}", line, hint=did_you_mean(str(policy), LINK_POLICIES))
+        size = fields.get("size", (None, None))[0]
+        if size is not None and (not isinstance(size, int) or isinstance(size, bool) or size < 1):
+            r.problem(f"link size must be a whole number of at least 1, found {size!r}", line)
+        (src, sp), (dst, dp) = _endpoint(str(fields["from"][0])), _endpoint(str(fields["to"][0]))
+        spec.links.append(LinkSpec(src, dst, sp, dp, policy, size, line))
+
+
+def substitute(spec: PipelineSpec, values: dict[str, str]) -> PipelineSpec:
+    """Replace ``${name}`` in property values by parameter values (command line, then default).
+
+    A value that is exactly ``${name}`` takes the parameter's value unchanged (typed); a
+    value that only contains it takes its text. Raises PipelineError for unknown parameters
+    and missing required ones, with every problem already in ``spec.problems``.
+    """
+    problems: list[Problem] = spec.problems
+    for key in values:
+        if key not in spec.params:
+            known = ", ".join(spec.params) or "none"
+            problems.append(Problem(f"unknown parameter '{key}' (this pipeline takes: {known})", spec.file, hint=did_you_mean(key, spec.params)))
+    resolved: dict[str, Any] = {}
+    for name, param in spec.params.items():
+        if name in values:
+            resolved[name] = values[name]
+        elif param.required:
+            problems.append(Problem(f"missing required parameter '{name}': {param.help}; pass {name}=VALUE", spec.file, param.line))
+        else:
+            resolved[name] = param.default
+    for node in spec.nodes:
+        for key, (value, line) in list(node.props.items()):
+            if not isinstance(value, str) or "${" not in value:
+                continue
+            refs = _REF.findall(value)
+            unknown = [ref for ref in refs if ref not in spec.params]
+            for ref in unknown:
+                problems.append(Problem(f"refers to unknown parameter '${{{ref}}}'", spec.file, line, node.name, key, did_you_mean(ref, spec.params)))
+            if unknown or any(ref not in resolved for ref in refs):
+                spec.incomplete.add(node.name)
+                continue
+            whole = _REF.fullmatch(value)
+            if whole:
+                node.props[key] = (resolved[whole.group(1)], line)
+            else:
+                node.props[key] = (_REF.sub(lambda m: str(resolved[m.group(1)]), value), line)
+    return spec

@@ -1,0 +1,98 @@
+"""Shared fixtures: small clips made with PyAV, the real footage (skipped when absent),
+and a helper that runs the CLI in a subprocess with a timeout."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("STREAMREEN_SHARED", ROOT.parent / "shared"))
+VIDEOS = SHARED / "data" / "videos"
+FACES = SHARED / "data" / "faces"
+
+
+def footage(name: str) -> Path:
+    """The path of a real clip in ../shared/data/videos; skips the test when it is absent."""
+    path = VIDEOS / name
+    if not path.is_file():
+        pytest.skip(f"real footage {path} is not here (../shared/data is only on project machines and CI)")
+    return path
+
+
+def make_clip(path: Path, frames: int = 30, width: int = 64, height: int = 48, fps: int = 30, audio: bool = False) -> Path:
+    """Write a small H.264 MP4 whose frame i has mean brightness 4*i (mod 256), optionally
+    with a 440 Hz AAC tone."""
+    with av.open(str(path), "w") as out:
+        video = out.add_stream("libx264", rate=fps, options={"preset": "ultrafast", "crf": "10"})
+        video.width, video.height, video.pix_fmt = width, height, "yuv420p"
+        sound = None
+        if audio:
+            sound = out.add_stream("aac", rate=44100)
+            sound.layout = "mono"
+        for i in range(frames):
+            image = np.full((height, width, 3), (i * 4) % 256, np.uint8)
+            image[: height // 4, : width // 4] = (255, 0, 0)
+            for packet in video.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+                out.mux(packet)
+        for packet in video.encode(None):
+            out.mux(packet)
+        if sound is not None:
+            samples = int(44100 * frames / fps)
+            t = np.arange(samples) / 44100
+            tone = (0.3 * np.sin(2 * np.pi * 440 * t)).astype(np.float32)[None, :]
+            step = 1024
+            for start in range(0, samples, step):
+                chunk = av.AudioFrame.from_ndarray(np.ascontiguousarray(tone[:, start : start + step]), format="fltp", layout="mono")
+                chunk.sample_rate = 44100
+                chunk.pts = start
+                chunk.time_base = Fraction(1, 44100)
+                for packet in sound.encode(chunk):
+                    out.mux(packet)
+            for packet in sound.encode(None):
+                out.mux(packet)
+    return path
+
+
+def probe(path: Path) -> dict[str, int]:
+    """Frames per stream type of a media file (decoded, so a broken file fails here)."""
+    counts: dict[str, int] = {}
+    with av.open(str(path)) as c:
+        for frame in c.decode(*c.streams):
+            kind = "video" if isinstance(frame, av.VideoFrame) else "audio"
+            counts[kind] = counts.get(kind, 0) + 1
+    return counts
+
+
+@pytest.fixture
+def clip(tmp_path: Path) -> Path:
+    """A 30-frame 64x48 clip at 30 fps without audio."""
+    return make_clip(tmp_path / "clip.mp4")
+
+
+@pytest.fixture
+def clip_with_audio(tmp_path: Path) -> Path:
+    """A 30-frame 64x48 clip at 30 fps with an AAC tone."""
+    return make_clip(tmp_path / "clip_audio.mp4", audio=True)
+
+
+def run_cli(*args: str, timeout: float = 120, cwd: Path | None = None, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m streamreen ARGS`` and return the finished process."""
+    full_env = {**os.environ, **(env or {})}
+    return subprocess.run([sys.executable, "-m", "streamreen", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=full_env)
+
+
+@pytest.fixture(autouse=True)
+def no_leftover_threads():
+    """Every test must leave no pipeline thread running."""
+    yield
+    alive = [t.name for t in threading.enumerate() if t.name.startswith("streamreen:") and t.is_alive()]
+    assert not alive, f"pipeline threads still running after the test: {alive}"

@@ -1,0 +1,113 @@
+"""The command line: exit codes, messages, signals, inspect, graph."""
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from conftest import make_clip, probe, run_cli
+
+
+def test_launch_runs_and_reports(clip, tmp_path):
+    out = tmp_path / "o.mp4"
+    r = run_cli("launch", f"decoder location={clip} ! identity ! encoder location={out}", "--stats")
+    assert r.returncode == 0, r.stderr
+    assert "end-to-end latency" in r.stderr and "identity0" in r.stderr and "done in" in r.stderr
+    assert probe(out)["video"] == 30
+
+
+def test_run_yaml_with_params(clip, tmp_path):
+    pipe = tmp_path / "p.yaml"
+    pipe.write_text(textwrap.dedent("""\
+        params:
+          input: {help: video}
+          output: {help: output file}
+        nodes:
+          src: {type: decoder, location: "${input}"}
+          enc: {type: encoder, location: "${output}", crf: 30}
+        links: [src -> enc]
+        """))
+    out = tmp_path / "o.mp4"
+    r = run_cli("run", str(pipe), f"input={clip}", f"output={out}")
+    assert r.returncode == 0, r.stderr
+    assert probe(out)["video"] == 30
+
+
+@pytest.mark.parametrize("args, message", [
+    (["launch", "decodr location=x.mp4 ! nullsink"], "did you mean 'decoder'?"),
+    (["launch", "decoder location=/no/such.mp4 ! nullsink"], "input file not found: /no/such.mp4"),
+    (["run", "/no/such.yaml"], "pipeline file not found"),
+    (["run", "p.yaml", "novalue"], "parameters are key=value"),
+    (["inspect", "encodr"], "did you mean 'encoder'?"),
+    (["launch", "testsrc", "--max-latency", "soon"], "expected milliseconds"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_usage_exits_2_with_a_message_and_no_traceback(args, message, tmp_path):
+    (tmp_path / "p.yaml").write_text("nodes:\n  a: {type: testsrc}\n  b: {type: nullsink}\nlinks: [a -> b]\n")
+    r = run_cli(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_node_failure_exits_1_names_node_and_frame():
+    r = run_cli("launch", "testsrc count=50 ! identity error_after=12 ! nullsink")
+    assert r.returncode == 1
+    assert "node 'identity0' failed at frame 12" in r.stderr and "Traceback" not in r.stderr
+    r = run_cli("launch", "testsrc count=50 ! identity error_after=12 ! nullsink", "-v")
+    assert r.returncode == 1 and "Traceback" in r.stderr
+
+
+def test_plugin_path_option(tmp_path):
+    (tmp_path / "plug").mkdir()
+    (tmp_path / "plug" / "inv.py").write_text(textwrap.dedent("""\
+        from streamreen import Node
+        class Invert(Node):
+            '''Invert the image.'''
+            type_name = "invert"
+            def process(self, frame, pad):
+                return frame.replace(image=255 - frame.image)
+        def register(registry):
+            registry.add(Invert)
+        """))
+    r = run_cli("inspect", "--plugin-path", str(tmp_path / "plug"))
+    assert r.returncode == 0 and "invert" in r.stdout
+    r = run_cli("launch", "testsrc count=3 ! invert ! nullsink", "--plugin-path", str(tmp_path / "plug"))
+    assert r.returncode == 0, r.stderr
+
+
+def test_inspect_lists_and_describes():
+    r = run_cli("inspect")
+    assert r.returncode == 0 and "decoder" in r.stdout and "sidebyside" in r.stdout
+    r = run_cli("inspect", "encoder")
+    assert r.returncode == 0
+    for text in ("Pads:", "sink", "Properties:", "crf (int, default 20; >= 0; <= 51)", "Latency:"):
+        assert text in r.stdout
+
+
+def test_graph_writes_dot(tmp_path):
+    pipe = tmp_path / "p.yaml"
+    pipe.write_text("nodes:\n  a: {type: testsrc}\n  t: {type: tee}\n  b: {type: nullsink}\n  c: {type: nullsink}\nlinks: [a -> t, t -> b, t -> c]\n")
+    r = run_cli("graph", str(pipe), "-o", str(tmp_path / "g.dot"))
+    assert r.returncode == 0, r.stderr
+    dot = (tmp_path / "g.dot").read_text()
+    assert dot.startswith("digraph") and '"t" -> "b"' in dot and '"t" -> "c"' in dot
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_leaves_a_playable_file_and_exits_130(tmp_path, sig):
+    clip = make_clip(tmp_path / "long.mp4", frames=600, audio=True)
+    out = tmp_path / "o.mp4"
+    proc = subprocess.Popen([sys.executable, "-m", "streamreen", "launch", f"decoder location={clip} ! identity sleep=10 ! encoder location={out}"],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    counts = probe(out)
+    assert 0 < counts["video"] < 600 and counts["audio"] > 0
+    assert not list(tmp_path.glob(".*.part"))

@@ -1,0 +1,218 @@
+"""The I/O nodes against real files: timing, audio, odd sizes, atomic outputs, bad media."""
+
+import json
+import socket
+import threading
+from fractions import Fraction
+
+import av
+import numpy as np
+import pytest
+
+from conftest import footage, make_clip, probe
+from streamreen import MediaError, Pipeline, PipelineError, launch_pipeline
+from streamreen.testing import make_frames, run_graph, run_node
+from streamreen_io.decoder import Decoder
+from streamreen_io.webcam import Webcam
+
+
+def test_decoder_emits_real_timestamps(clip):
+    out = run_graph(f"decoder location={clip} ! listsink", {})["out"]
+    assert len(out) == 30
+    assert out[0].time == 0 and out[1].time == pytest.approx(1 / 30, abs=1e-3)
+    assert [f.index for f in out] == list(range(30))
+    assert out[0].image.shape == (48, 64, 3) and out[0].image.dtype == np.uint8
+    assert out[0].image[0, 0, 0] > 200 and out[0].image[0, 0, 2] < 60  # red corner: RGB order
+
+
+def test_decoder_caps_describe_the_stream(clip_with_audio):
+    graph = launch_pipeline(f"decoder location={clip_with_audio} ! nullsink")
+    caps = graph.nodes["decoder0"].out_caps
+    assert (caps.width, caps.height, caps.rate) == (64, 48, Fraction(30))
+    assert caps.extra["frames"] == 30 and caps.extra["audio"] == str(clip_with_audio)
+
+
+def test_decoder_loops_with_increasing_pts(clip):
+    out = run_graph(f"decoder location={clip} loop=3 ! listsink", {})["out"]
+    assert len(out) == 90
+    assert all(b.pts > a.pts for a, b in zip(out, out[1:]))
+
+
+def test_decoder_live_paces_at_native_rate(clip):
+    out = run_graph(f"decoder location={clip} live=true max_frames=15 ! listsink", {})["out"]
+    span = out[-1].capture_time - out[0].capture_time
+    assert span == pytest.approx(14 / 30, abs=0.05)
+
+
+def test_truncated_stream_ends_with_a_warning(tmp_path):
+    good = make_clip(tmp_path / "long.mp4", frames=120)
+    faststart = tmp_path / "fs.mp4"
+    with av.open(str(good)) as src, av.open(str(faststart), "w", options={"movflags": "faststart"}) as dst:
+        stream = dst.add_stream_from_template(src.streams.video[0])
+        for packet in src.demux(src.streams.video[0]):
+            if packet.dts is not None:
+                packet.stream = stream
+                dst.mux(packet)
+    data = faststart.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    pipeline = Pipeline(launch_pipeline(f"decoder location={cut} ! encoder location={tmp_path}/out.mp4"))
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    pipeline.run()
+    assert any("cut short" in w for w in warnings)
+    assert 0 < probe(tmp_path / "out.mp4")["video"] < 120
+
+
+def test_truncated_mp4_without_index_is_refused(tmp_path):
+    good = make_clip(tmp_path / "c.mp4", frames=60)
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(good.read_bytes()[:2000])
+    with pytest.raises(PipelineError, match="not a video file|cannot open|no video stream"):
+        launch_pipeline(f"decoder location={cut} ! nullsink")
+
+
+def test_encoder_keeps_audio_in_sync(clip_with_audio, tmp_path):
+    out = tmp_path / "out.mp4"
+    Pipeline(launch_pipeline(f"decoder location={clip_with_audio} ! identity ! encoder location={out}")).run()
+    counts = probe(out)
+    assert counts["video"] == 30 and counts["audio"] > 0
+    with av.open(str(out)) as c:
+        v, a = c.streams.video[0], c.streams.audio[0]
+        vdur = float(v.duration * v.time_base)
+        adur = float(a.duration * a.time_base)
+    assert abs(vdur - adur) < 0.1
+
+
+def test_encoder_without_audio_flag(clip_with_audio, tmp_path):
+    out = tmp_path / "out.mp4"
+    Pipeline(launch_pipeline(f"decoder location={clip_with_audio} ! encoder location={out} audio=false")).run()
+    assert "audio" not in probe(out)
+
+
+def test_encoder_pads_odd_sizes(tmp_path):
+    out = tmp_path / "odd.mp4"
+    Pipeline(launch_pipeline(f"testsrc count=10 width=33 height=17 ! encoder location={out}")).run()
+    with av.open(str(out)) as c:
+        s = c.streams.video[0]
+        assert (s.codec_context.width, s.codec_context.height) == (34, 18)
+    assert probe(out)["video"] == 10
+
+
+def test_encoder_writes_under_a_temporary_name_until_done(tmp_path):
+    out = tmp_path / "out.mp4"
+    seen = []
+
+    def look(message):
+        seen.append(out.exists())
+
+    pipeline = Pipeline(launch_pipeline(f"testsrc count=60 ! identity sleep=2 ! encoder location={out}"))
+    pipeline.bus.subscribe(look, kinds=["progress"])
+    pipeline.run(progress_interval=0.02)
+    assert seen and not any(seen[:-1])
+    assert out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+def test_failed_run_leaves_a_playable_file_and_no_partial(tmp_path):
+    out = tmp_path / "out.mp4"
+    with pytest.raises(Exception):
+        Pipeline(launch_pipeline(f"testsrc count=100 ! identity error_after=40 ! encoder location={out}")).run()
+    assert 0 < probe(out)["video"] <= 40
+    assert not list(tmp_path.glob(".*.part"))
+
+
+def test_failure_before_any_frame_writes_nothing(tmp_path):
+    out = tmp_path / "out.mp4"
+    with pytest.raises(Exception):
+        Pipeline(launch_pipeline(f"testsrc count=100 ! identity error_after=0 ! encoder location={out}")).run()
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+@pytest.mark.parametrize("location, message", [
+    ("out.avi", "output must end in .mp4, .m4v, .mov, .mkv"),
+    ("missing/out.mp4", "output folder does not exist"),
+])
+def test_encoder_location_errors(tmp_path, location, message):
+    with pytest.raises(PipelineError, match=message):
+        launch_pipeline(f"testsrc ! encoder location={tmp_path}/{location}")
+
+
+def test_imagesink_and_metasink(tmp_path):
+    frames = make_frames(3, 8, 6)
+    for f in frames:
+        f.meta["landmarks"] = np.arange(4, dtype=np.float32).reshape(2, 2)
+        f.meta["label"] = "x"
+    run_graph(f"listsrc ! tee name=t ! imagesink location={tmp_path}/f_%02d.png  t. ! metasink location={tmp_path}/m.jsonl", {"src": frames})
+    assert sorted(p.name for p in tmp_path.glob("f_*.png")) == ["f_00.png", "f_01.png", "f_02.png"]
+    import cv2
+
+    back = cv2.cvtColor(cv2.imread(str(tmp_path / "f_01.png")), cv2.COLOR_BGR2RGB)
+    assert np.array_equal(back, frames[1].image)
+    lines = [json.loads(line) for line in (tmp_path / "m.jsonl").read_text().splitlines()]
+    assert lines[2] == {"index": 2, "pts": 2, "time": pytest.approx(2 / 30), "landmarks": [[0.0, 1.0], [2.0, 3.0]], "label": "x"}
+
+
+@pytest.mark.parametrize("location, message", [
+    ("frames.png", "needs one printf field"),
+    ("f_%03d.bmp", "must end in .png or .jpg"),
+])
+def test_imagesink_location_errors(tmp_path, location, message):
+    with pytest.raises(PipelineError, match=message):
+        launch_pipeline(f"testsrc ! imagesink location={tmp_path}/{location}")
+
+
+def test_udpsink_streams_mpegts_to_loopback():
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.settimeout(5)
+    port = receiver.getsockname()[1]
+    packets = []
+
+    def receive():
+        try:
+            while len(packets) < 20:
+                packets.append(receiver.recv(2048))
+        except OSError:
+            pass
+
+    t = threading.Thread(target=receive)
+    t.start()
+    Pipeline(launch_pipeline(f"testsrc count=30 width=64 height=48 ! udpsink port={port}")).run()
+    t.join(6)
+    receiver.close()
+    assert len(packets) >= 5
+    assert all(p[0] == 0x47 and len(p) % 188 == 0 for p in packets)  # MPEG-TS sync bytes
+
+
+def test_webcam_missing_device_lists_what_was_found():
+    with pytest.raises(PipelineError, match=r"cannot open camera '/dev/video-missing'.*devices found: "):
+        launch_pipeline("webcam device=/dev/video-missing ! nullsink")
+
+
+def test_webcam_opencv_backend_reads_a_fake_device(clip):
+    out = run_node(Webcam, [], {"device": str(clip), "backend": "opencv"})
+    node = Webcam(Webcam.Props(device=str(clip), backend="opencv"))
+    node.out_caps = node.configure({})
+    assert node.out_caps.extra["live"] and (node.out_caps.width, node.out_caps.height) == (64, 48)
+    node.start()
+    try:
+        frames = [f for _, f in zip(range(5), node.generate())]
+    finally:
+        node.stop()
+    assert out == [] and len(frames) == 5
+    assert all(f.capture_time is not None for f in frames) and frames[0].image.shape == (48, 64, 3)
+
+
+def test_decoder_node_error_for_missing_file():
+    node = Decoder(Decoder.Props(location="/no/such.mp4"))
+    with pytest.raises(MediaError, match="input file not found"):
+        node.configure({})
+
+
+def test_real_footage_roundtrip_keeps_frames_and_audio(tmp_path):
+    src = footage("d11.mp4")
+    out = tmp_path / "d11.mp4"
+    Pipeline(launch_pipeline(f"decoder location={src} ! encoder location={out}")).run()
+    a, b = probe(src), probe(out)
+    assert b["video"] == a["video"] == 225
+    assert abs(b["audio"] - a["audio"]) <= 2

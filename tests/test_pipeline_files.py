@@ -1,0 +1,244 @@
+"""Loading and validating pipelines: every kind of bad pipeline gets a precise message."""
+
+import textwrap
+
+import pytest
+
+from streamreen import PipelineError, launch_pipeline, load_pipeline
+from streamreen._launch import parse_launch
+
+
+def write(tmp_path, text, name="p.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def problems(tmp_path, text, **params):
+    path = write(tmp_path, text)
+    with pytest.raises(PipelineError) as info:
+        load_pipeline(path, params)
+    return [str(p) for p in info.value.problems]
+
+
+GOOD = """\
+description: test
+params:
+  n: {default: 5, help: how many frames}
+  out: {help: where to write}
+nodes:
+  src: {type: testsrc, count: "${n}", width: 32, height: 24}
+  sink:
+    type: metasink
+    location: ${out}
+links:
+  - src -> sink
+"""
+
+
+def test_good_pipeline_loads_and_substitutes(tmp_path):
+    graph = load_pipeline(write(tmp_path, GOOD), {"out": str(tmp_path / "m.jsonl")})
+    assert list(graph.nodes) == ["src", "sink"]
+    assert graph.nodes["src"].props.count == 5
+    assert graph.nodes["sink"].props.location == str(tmp_path / "m.jsonl")
+    assert graph.nodes["src"].out_caps.width == 32
+
+
+def test_missing_required_parameter_names_it(tmp_path):
+    found = problems(tmp_path, GOOD)
+    assert any("missing required parameter 'out': where to write; pass out=VALUE" in p for p in found)
+
+
+def test_unknown_parameter_suggests(tmp_path):
+    found = problems(tmp_path, GOOD, out="x.jsonl", outt="3")
+    assert any("unknown parameter 'outt' (this pipeline takes: n, out)" in p and "did you mean 'out'?" in p for p in found)
+
+
+def test_malformed_yaml_gives_file_and_line(tmp_path):
+    found = problems(tmp_path, "nodes:\n  a: {type: testsrc\n  b: 1\n")
+    assert len(found) == 1 and found[0].startswith(str(tmp_path / "p.yaml") + ":") and "not valid YAML" in found[0]
+
+
+def test_empty_file(tmp_path):
+    assert "empty" in problems(tmp_path, "")[0]
+
+
+def test_all_problems_in_one_pass_with_lines_and_hints(tmp_path):
+    text = """\
+    nodes:
+      src: {type: tstsrc, count: 3}
+      mid:
+        type: identity
+        slep: 5
+      mid2:
+        type: identity
+        sleep: fast
+      mid3:
+        type: identity
+        error_after: -1
+      sink: {type: nullsink}
+    links:
+      - src -> mid -> mid2 -> mid3 -> sink
+      - mid3 -> snk
+    """
+    found = problems(tmp_path, text)
+    f = str(tmp_path / "p.yaml")
+    assert f"{f}:2: node 'src': unknown node type 'tstsrc'; did you mean 'testsrc'?" in found
+    assert any(p.startswith(f"{f}:5: node 'mid', property 'slep': unknown property") and "did you mean 'sleep'?" in p for p in found)
+    assert f"{f}:8: node 'mid2', property 'sleep': expected float, found 'fast'" in found
+    assert f"{f}:11: node 'mid3', property 'error_after': expected at least 0, found -1" in found
+    assert any(p.startswith(f"{f}:15:") and "unknown node 'snk'" in p and "did you mean 'sink'?" in p for p in found)
+
+
+def test_unlinked_pads(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      src: {type: testsrc}
+      mid: {type: identity}
+      sink: {type: nullsink}
+    links:
+      - src -> sink
+    """)
+    assert any("node 'mid': input pad 'sink' is not linked" in p for p in found)
+    assert any("node 'mid': output pad 'src' is not linked" in p for p in found)
+
+
+def test_cycle_is_refused(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      src: {type: testsrc}
+      a: {type: sidebyside}
+      b: {type: tee}
+      sink: {type: nullsink}
+    links:
+      - src -> a.sink_0
+      - a -> b
+      - b -> a.sink_1
+      - b -> sink
+    """)
+    assert any("cycle through a, b" in p for p in found)
+
+
+def test_output_linked_twice_needs_tee(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      src: {type: testsrc}
+      s1: {type: nullsink}
+      s2: {type: nullsink}
+    links: [src -> s1, src -> s2]
+    """)
+    assert any("linked more than once; put a 'tee'" in p for p in found)
+
+
+def test_bad_pads_and_link_keys(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      src: {type: testsrc}
+      sink: {type: nullsink}
+    links:
+      - src.out -> sink
+      - {from: src, to: sink.snk, policy: drop-oldst}
+      - {from: src, too: sink}
+    """)
+    assert any("has no output pad 'out'" in p for p in found)
+    assert any("policy must be one of" in p and "did you mean 'drop-oldest'?" in p for p in found)
+    assert any("unknown link key 'too'" in p for p in found)
+
+
+def test_incompatible_caps(tmp_path):
+    from streamreen import Caps, Node, Registry, default_registry
+
+    class NeedsLandmarks(Node):
+        """Needs metadata."""
+
+        type_name = "needs-landmarks"
+        inputs = {"sink": Caps(meta=frozenset({"landmarks"}))}
+        outputs = {}
+
+        def process(self, frame, pad):
+            return None
+
+    reg = default_registry().copy()
+    reg.add(NeedsLandmarks)
+    path = write(tmp_path, "nodes:\n  src: {type: testsrc}\n  n: {type: needs-landmarks}\nlinks: [src -> n]\n")
+    with pytest.raises(PipelineError, match=r"p.yaml:4: node 'n': cannot link 'src' to pad 'sink': needs metadata landmarks; upstream provides none"):
+        load_pipeline(path, registry=reg)
+
+
+def test_missing_input_and_output_folder(tmp_path):
+    found = problems(tmp_path, f"""\
+    nodes:
+      src: {{type: decoder, location: {tmp_path}/missing.mp4}}
+      enc: {{type: encoder, location: {tmp_path}/no/such/dir/out.mp4}}
+    links: [src -> enc]
+    """)
+    assert any("input file not found" in p and "missing.mp4" in p for p in found)
+
+
+def test_output_folder_missing(tmp_path, clip):
+    found = problems(tmp_path, f"""\
+    nodes:
+      src: {{type: decoder, location: {clip}}}
+      enc: {{type: encoder, location: {tmp_path}/no/such/dir/out.mp4}}
+    links: [src -> enc]
+    """)
+    assert any("node 'enc': output folder does not exist" in p for p in found)
+
+
+def test_not_a_video(tmp_path):
+    bad = tmp_path / "notes.mp4"
+    bad.write_text("hello")
+    with pytest.raises(PipelineError, match="not a video file"):
+        launch_pipeline(f"decoder location={bad} ! nullsink")
+
+
+def test_unknown_section_and_missing_type(tmp_path):
+    found = problems(tmp_path, "nodes:\n  a: {count: 3}\nlinkz: []\n")
+    assert any("unknown section 'linkz'" in p and "did you mean 'links'?" in p for p in found)
+    assert any("node 'a': has no 'type'" in p for p in found)
+
+
+def test_launch_syntax_builds_dags():
+    spec = parse_launch("testsrc count=3 ! tee name=t ! queue ! sbs.sink_0  t. ! identity ! sbs.sink_1  sidebyside name=sbs ! nullsink")
+    assert [n.type for n in spec.nodes] == ["testsrc", "tee", "queue", "identity", "sidebyside", "nullsink"]
+    pairs = [(link.src, link.dst, link.dst_pad) for link in spec.links]
+    assert ("queue0", "sbs", "sink_0") in pairs and ("identity0", "sbs", "sink_1") in pairs and ("t", "identity0", None) in pairs
+    graph = launch_pipeline("testsrc count=3 ! tee name=t ! queue ! sbs.sink_0  t. ! identity ! sbs.sink_1  sidebyside name=sbs ! nullsink")
+    assert graph.nodes["sbs"].out_caps.width == 640
+
+
+@pytest.mark.parametrize("line, message", [
+    ("! identity", "'!' must stand between two nodes"),
+    ("testsrc !", "ends with '!'"),
+    ("count=3", "does not follow a node type"),
+    ("", "names no node"),
+    ("testsrc 'unclosed", "cannot split"),
+])
+def test_launch_syntax_errors(line, message):
+    with pytest.raises(PipelineError, match=message):
+        parse_launch(line)
+
+
+def test_missing_parameter_does_not_cascade(tmp_path):
+    found = problems(tmp_path, """\
+    params:
+      input: {help: the video to read}
+    nodes:
+      src: {type: decoder, location: "${input}"}
+      sink: {type: nullsink}
+    links: [src -> sink]
+    """)
+    assert len(found) == 1 and "missing required parameter 'input'" in found[0]
+
+
+def test_parse_and_link_problems_come_together(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      src: {type: testsrc}
+      sink: {type: nullsink}
+    links:
+      - src.out -> sink
+      - {from: src, to: sink, policy: drop-oldst}
+    """)
+    assert any("has no output pad 'out'" in p for p in found)
+    assert any("did you mean 'drop-oldest'?" in p for p in found)

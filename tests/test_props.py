@@ -1,0 +1,89 @@
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+
+import pytest
+
+from streamreen import prop
+from streamreen._props import build_props, coerce, prop_infos
+
+
+@dataclass(kw_only=True)
+class P:
+    count: int = prop(3, min=1, max=10, doc="a count")
+    ratio: float = prop(0.5, min=0, doc="a ratio")
+    name: str = prop("a", choices=("a", "b"), doc="a name")
+    flag: bool = prop(False, doc="a flag")
+    rate: Fraction = prop(Fraction(30), doc="a rate")
+    maybe: int | None = prop(None, doc="optional")
+    path: str = prop(doc="required")
+
+
+INFOS = {i.name: i for i in prop_infos(P)}
+
+
+@pytest.mark.parametrize(
+    "name, value, expected",
+    [
+        ("count", "4", 4),
+        ("count", 4.0, 4),
+        ("ratio", "0.25", 0.25),
+        ("ratio", 2, 2.0),
+        ("flag", "yes", True),
+        ("flag", "false", False),
+        ("flag", True, True),
+        ("rate", "30000/1001", Fraction(30000, 1001)),
+        ("rate", 25, Fraction(25)),
+        ("maybe", "none", None),
+        ("maybe", "7", 7),
+        ("name", "b", "b"),
+    ],
+)
+def test_coerce_accepts(name, value, expected):
+    assert coerce(INFOS[name], value) == expected
+
+
+@pytest.mark.parametrize(
+    "name, value, message",
+    [
+        ("count", "four", "expected int, found 'four'"),
+        ("count", 2.5, "expected int, found 2.5"),
+        ("count", True, "expected int, found True"),
+        ("count", 0, "expected at least 1, found 0"),
+        ("count", 11, "expected at most 10, found 11"),
+        ("ratio", -1, "expected at least 0"),
+        ("flag", "maybe", "expected bool, found 'maybe'"),
+        ("name", "c", "expected one of a, b, found 'c'"),
+        ("rate", "x/y", "expected Fraction"),
+        ("path", None, "expected str, found nothing"),
+        ("path", [1], "expected str, found [1]"),
+    ],
+)
+def test_coerce_rejects(name, value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        coerce(INFOS[name], value)
+
+
+def test_build_props_reports_every_problem_with_lines():
+    props, problems = build_props(P, {"count": ("x", 3), "colour": ("red", 4)}, node="n", file="f.yaml")
+    assert props is None
+    texts = [str(p) for p in problems]
+    assert "f.yaml:3: node 'n', property 'count': expected int, found 'x'" in texts
+    assert any("f.yaml:4" in t and "unknown property" in t for t in texts)
+    assert any("property 'path': required property is missing" in t for t in texts)
+
+
+def test_build_props_suggests_close_names():
+    _, problems = build_props(P, {"cuont": (2, 1), "path": ("p", 2)}, node="n")
+    assert problems[0].hint == "did you mean 'count'?"
+
+
+def test_build_props_fills_defaults():
+    props, problems = build_props(P, {"path": ("p", 1), "count": ("5", 2)}, node="n")
+    assert problems == []
+    assert (props.count, props.ratio, props.path) == (5, 0.5, "p")
+
+
+def test_mutable_defaults_are_refused():
+    with pytest.raises(TypeError, match="mutable"):
+        prop([], doc="x")
