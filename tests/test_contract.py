@@ -25,6 +25,8 @@ def cases(tmp_path):
         "tee": {},
         "queue": {},
         "sidebyside": {},
+        "tracker": {},
+        "drawlandmarks": {},
     }
 
 
@@ -38,6 +40,8 @@ def test_node_lifecycle(type_name, tmp_path):
     cls = REGISTRY.get(type_name)
     node = cls(cls.Props(**props), type_name)
     frames = make_frames(4, 16, 12)
+    for f in frames:
+        f.meta.update(landmarks=None, landmarks_raw=None, faces=[])
     if cls.is_source():
         node.out_caps = node.configure({})
         node.start()

@@ -1,0 +1,128 @@
+"""Tracker benchmarks (issue 3): speed, and stability on the real clips.
+
+    python benchmarks/bench_tracker.py [--clips d3.mp4 d10.mp4 ...] [--mode bidirectional|causal]
+
+Speed: landmarks alone in tracking mode (no detection), the whole node with the flow
+correction, and detection on its own, per frame, on the 512x512 clips. Stability: landmark
+jitter (mean norm of the second temporal difference over the inter-ocular distance) with
+and without the correction, and the correlation of mouth opening between the two.
+Exits non-zero when a target is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import av
+import cv2
+import numpy as np
+
+from streamreen.testing import caps_of, run_node
+from streamreen_face.backends import make_backend
+from streamreen_face.detection import HogDetector
+from streamreen_face.layout import expression_measures, jitter
+from streamreen_face.tracker_node import Tracker
+from streamreen import Frame
+
+VIDEOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos"
+CLIPS = ["d0.mp4", "d3.mp4", "d6.mp4", "d9.mp4", "d10.mp4", "d11.mp4", "d12.mp4"]
+
+
+def decode(path: Path) -> list[Frame]:
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        return [Frame(f.to_ndarray(format="rgb24"), i, f.pts, s.time_base) for i, f in enumerate(c.decode(s))]
+
+
+def track(frames: list[Frame], props: dict) -> np.ndarray:
+    """(T, 68, 2) corrected landmarks, NaN where there is no face."""
+    out = run_node(Tracker, frames, props)
+    return np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
+
+
+def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, int, float]:
+    """Jitter of the fit and of the corrected landmarks, mouth-opening correlation between
+    them, key frames, and the floor: jitter of landmarks carried by flow alone (no fit)."""
+    floor = jitter(track(frames, {"mode": "causal", "flow_weight": 1.0, "inner_lip_weight": 1.0, "flow_tolerance": 1e3}))
+    out = run_node(Tracker, frames, {"mode": mode})
+    raw = np.array([f.meta["landmarks_raw"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
+    cor = np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
+    ok = ~np.isnan(raw[:, 0, 0])
+    mo_raw = expression_measures(raw[ok])["mouth_open"]
+    mo_cor = expression_measures(cor[ok])["mouth_open"]
+    corr = float(np.corrcoef(mo_raw, mo_cor)[0, 1])
+    keys = sum(f.meta["key_frame"] for f in out)
+    return jitter(raw), jitter(cor), corr, keys, floor
+
+
+def per_frame(frames: list[Frame], props: dict) -> float:
+    """Seconds per frame of the tracker node's process (and flush), model loading excluded."""
+    node = Tracker(Tracker.Props(**props))
+    node.in_caps = {"sink": caps_of(frames)}
+    node.out_caps = node.configure(node.in_caps)
+    node.start()
+    try:
+        t0 = time.perf_counter()
+        for f in frames:
+            node.process(f, "sink")
+        node.flush()
+        return (time.perf_counter() - t0) / len(frames)
+    finally:
+        node.stop()
+
+
+def speed(frames: list[Frame]) -> dict[str, float]:
+    backend = make_backend("dlib")
+    detector = HogDetector()
+    grays = [cv2.cvtColor(f.image, cv2.COLOR_RGB2GRAY) for f in frames]
+    box = detector.detect(grays[0])[0].box
+    t0 = time.perf_counter()
+    for g, f in zip(grays, frames):
+        backend.fit(g, f.image, box)
+    single = (time.perf_counter() - t0) / len(frames)
+    t0 = time.perf_counter()
+    for g in grays[:40]:
+        detector.detect(g)
+    det = (time.perf_counter() - t0) / 40
+    return {"fit": single, "detect": det, "landmarks": per_frame(frames, {"correct": False, "redetect_every": 10**6}),
+            "landmarks_det": per_frame(frames, {"correct": False}),
+            "causal": per_frame(frames, {"mode": "causal"}), "bidirectional": per_frame(frames, {"mode": "bidirectional"})}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clips", nargs="*", default=CLIPS)
+    parser.add_argument("--mode", default="bidirectional", choices=("causal", "bidirectional"))
+    parser.add_argument("--no-speed", action="store_true")
+    args = parser.parse_args()
+    if not VIDEOS.is_dir():
+        print(f"no footage at {VIDEOS}", file=sys.stderr)
+        return 2
+    ok = True
+    if not args.no_speed:
+        frames = decode(VIDEOS / "d3.mp4")
+        s = speed(frames)
+        print(f"speed on d3.mp4 (512x512, {len(frames)} frames), ms per frame:")
+        print(f"  one dlib fit {1e3 * s['fit']:.2f}; landmarks alone in tracking mode (no detection; two fits for the confidence) "
+              f"{1e3 * s['landmarks']:.2f} = {1 / s['landmarks']:.0f} fps (target >= 200)")
+        print(f"  landmarks with detection every 30 frames {1e3 * s['landmarks_det']:.2f} = {1 / s['landmarks_det']:.0f} fps")
+        print(f"  whole node with correction: causal {1e3 * s['causal']:.2f} = {1 / s['causal']:.0f} fps, "
+              f"bidirectional {1e3 * s['bidirectional']:.2f} = {1 / s['bidirectional']:.0f} fps (target >= 100)")
+        print(f"  one detection (full size) {1e3 * s['detect']:.2f}; every 30 frames: {1e3 * s['detect'] / 30:.2f} amortized")
+        ok &= 1 / s["landmarks"] >= 200 and 1 / s["causal"] >= 100 and 1 / s["bidirectional"] >= 100
+    print(f"stability ({args.mode}):")
+    print(f"  {'clip':<8} {'jitter raw':>10} {'corrected':>10} {'reduction':>10} {'mouth corr':>10} {'keys':>5} {'flow alone':>10}")
+    for name in args.clips:
+        jr, jc, corr, keys, floor = stability(decode(VIDEOS / name), args.mode)
+        red = 1 - jc / jr
+        print(f"  {name:<8} {jr:>10.4f} {jc:>10.4f} {100 * red:>9.1f}% {corr:>10.3f} {keys:>5} {floor:>10.4f}")
+        ok &= red >= 0.30 and corr >= 0.95
+    print("all targets met" if ok else "TARGET MISSED")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+"""streamreen_face: automatic face reenactment (Garrido et al., CVPR 2014) as streamreen nodes.
+
+Pure algorithm modules (``layout``, ``flow``, ``tracking``, ``correction``, ...) and thin
+node adapters, registered through the ``streamreen.nodes`` entry point like any plugin.
+"""
+
+from __future__ import annotations
+
+from streamreen import Registry
+
+from .draw_node import DrawLandmarks
+from .tracker_node import Tracker
+
+NODES = (Tracker, DrawLandmarks)
+
+__all__ = ["NODES", "register"]
+
+
+def register(registry: Registry) -> None:
+    """Add every node of this plugin to ``registry``."""
+    for node in NODES:
+        registry.add(node, origin="streamreen_face")

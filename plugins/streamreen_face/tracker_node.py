@@ -1,0 +1,145 @@
+"""The ``tracker`` node: 68 landmarks on every frame, stabilised with optical flow."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from streamreen import Caps, Frame, Node, prop
+
+from .backends import backend_names, make_backend
+from .correction import CorrectionParams, Corrector
+from .detection import HogDetector
+from .tracking import FaceTracker, Observation
+
+FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "face_box", "face_confidence", "key_frame", "face_id", "faces"})
+
+
+@dataclass(kw_only=True)
+class TrackerProps:
+    backend: str = prop("dlib", doc="landmark backend: dlib (the 68-point model of face-recognition-models) or onnx")
+    onnx_model: str = prop("", doc="ONNX landmark model file (backend=onnx)")
+    onnx_layout: str = prop("", doc="JSON map from the model's points onto the 68 iBUG points (backend=onnx)")
+    onnx_input_size: int = prop(0, min=0, doc="input side in pixels when the model leaves it open (backend=onnx)")
+    onnx_crop_scale: float = prop(1.2, min=0.5, max=4, doc="crop side over the face box's longer side (backend=onnx)")
+    detect_scale: float = prop(1.0, min=0.1, max=1, doc="image scale for face detection; below 1 is faster but misses small faces (full size is tried when nothing is found)")
+    redetect_every: int = prop(30, min=1, doc="run the detector at least every this many frames")
+    min_confidence: float = prop(0.3, min=0, max=1, doc="below this fit confidence the face is re-detected, then given up")
+    cut_threshold: float = prop(30.0, min=1, doc="mean grey-level change of a 32x32 thumbnail that counts as a scene cut")
+    lost_detect_every: int = prop(5, min=1, doc="while no face is tracked, try detecting every this many frames")
+    select: str = prop("largest", choices=("largest", "central", "id"), doc="which face to follow when there are several")
+    track_id: int | None = prop(None, min=0, doc="with select=id: the face id to follow (ids are in the 'faces' metadata)")
+    correct: bool = prop(True, doc="stabilise the landmarks with optical flow from key frames")
+    mode: str = prop("auto", choices=("auto", "causal", "bidirectional"), doc="correction from the previous key frame only (causal) or also the next (bidirectional); auto: causal for live sources")
+    r: int = prop(2, min=1, max=8, doc="circles in the flow neighbourhood (paper: 2)")
+    p: int = prop(8, min=1, max=64, doc="points per circle in the flow neighbourhood (paper: 8)")
+    sigma: float = prop(1.0, min=0.1, doc="standard deviation of the Gaussian flow weights, in circle radii")
+    spacing: float = prop(1.0, min=0.1, doc="pixels between neighbourhood circles (paper: 1)")
+    flow_weight: float = prop(0.9, min=0, max=1, doc="share of the flow estimate in a corrected landmark")
+    inner_lip_weight: float = prop(0.5, min=0, max=1, doc="share of the flow estimate on the inner lips, where teeth and tongue break the flow")
+    flow_tolerance: float = prop(0.2, min=0.001, doc="flow/fit disagreement (inter-ocular distances) beyond which the fit wins")
+    key_confidence: float = prop(0.7, min=0, max=1, doc="fit confidence a key frame needs")
+    key_mouth: float = prop(0.08, min=0, doc="largest inner-lip gap (inter-ocular distances) of a key frame: near-neutral")
+    min_key_gap: int = prop(5, min=1, doc="frames between key frames at least")
+    max_key_gap: int = prop(30, min=2, doc="after this many frames without a key frame the next confident frame is one")
+    flow_preset: str = prop("fast", choices=("ultrafast", "fast", "medium"), doc="OpenCV DIS optical flow preset")
+    flow_size: int = prop(96, min=0, doc="the face crop is shrunk to at most this many pixels a side for the flow (0: full size)")
+
+
+class Tracker(Node):
+    """Put 68 facial landmarks on every frame and stabilise them with optical flow.
+
+    Metadata written on every frame: ``face`` (bool), ``landmarks`` and ``landmarks_raw``
+    ((68, 2) float32 image coordinates, or None without a face), ``face_box`` ([x0, y0, x1,
+    y1] of the landmarks), ``face_confidence`` (0..1), ``key_frame``, ``face_id`` and
+    ``faces`` (every detected face: id and box). Frames without a face pass with
+    ``face=False``. In bidirectional mode frames wait for the next key frame (at most
+    ``max_key_gap``).
+    """
+
+    type_name = "tracker"
+    inputs = {"sink": Caps()}
+    outputs = {"src": Caps()}
+    provides = FACE_KEYS
+    Props = TrackerProps
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
+        p = self.props
+        if p.backend not in backend_names():
+            raise ValueError(f"unknown landmark backend '{p.backend}' (there are: {', '.join(backend_names())})")
+        if p.backend == "onnx" and not Path(p.onnx_model).is_file():
+            raise ValueError(f"backend=onnx needs onnx_model, an ONNX file; found {p.onnx_model!r}")
+        if p.select == "id" and p.track_id is None:
+            raise ValueError("select=id needs track_id")
+        live = bool(caps["sink"].extra.get("live"))
+        self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
+        return super().configure(caps)
+
+    def lookahead(self) -> int:
+        bidirectional = getattr(self, "_bidirectional", self.props.mode == "bidirectional")
+        return self.props.max_key_gap if bidirectional else 0
+
+    def start(self) -> None:
+        p = self.props
+        options = {}
+        if p.backend == "onnx":
+            options = {"model": p.onnx_model, "layout_map": p.onnx_layout, "input_size": p.onnx_input_size, "crop_scale": p.onnx_crop_scale}
+        self._tracker = FaceTracker(make_backend(p.backend, **options), HogDetector(p.detect_scale),
+                                    redetect_every=p.redetect_every, min_confidence=p.min_confidence,
+                                    cut_threshold=p.cut_threshold, select=p.select, track_id=p.track_id,
+                                    lost_detect_every=p.lost_detect_every)
+        self._corrector = Corrector(CorrectionParams(
+            r=p.r, p=p.p, sigma=p.sigma, spacing=p.spacing, weight=p.flow_weight, inner_lip_weight=p.inner_lip_weight, tolerance=p.flow_tolerance,
+            key_confidence=p.key_confidence, key_mouth=p.key_mouth, min_gap=p.min_key_gap, max_gap=p.max_key_gap,
+            flow_preset=p.flow_preset, flow_size=p.flow_size, bidirectional=self._bidirectional)) if p.correct else None
+        self._waiting: OrderedDict[int, tuple[Frame, Observation]] = OrderedDict()
+        self._lost = False
+
+    def process(self, frame: Frame, pad: str) -> list[Frame]:
+        gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
+        obs = self._tracker.update(gray, frame.image)
+        self._report(frame, obs)
+        if self._corrector is None:
+            return [annotate(frame, obs, obs.landmarks, False)]
+        self._waiting[frame.index] = (frame, obs)
+        return self._emit(self._corrector.push(frame.index, gray, obs))
+
+    def _emit(self, results) -> list[Frame]:
+        out = []
+        for res in results:
+            frame, obs = self._waiting.pop(res.index)
+            out.append(annotate(frame, obs, res.landmarks, res.key))
+        return out
+
+    def _report(self, frame: Frame, obs: Observation) -> None:
+        if not obs.found and not self._lost:
+            self.post("info", f"no face from frame {frame.index}")
+        elif obs.found and self._lost:
+            self.post("info", f"face found again at frame {frame.index}")
+        elif obs.cut:
+            self.post("info", f"scene cut at frame {frame.index}")
+        self._lost = not obs.found
+
+    def flush(self) -> list[Frame]:
+        return self._emit(self._corrector.flush()) if self._corrector is not None else []
+
+
+def annotate(frame: Frame, obs: Observation, landmarks: np.ndarray | None, key: bool) -> Frame:
+    """``frame`` with the tracker's metadata (see :class:`Tracker`)."""
+    out = frame.replace()
+    found = obs.found and landmarks is not None
+    out.meta.update({
+        "face": found,
+        "landmarks": landmarks if found else None,
+        "landmarks_raw": obs.landmarks if found else None,
+        "face_box": obs.box if found else None,
+        "face_confidence": obs.confidence if found else 0.0,
+        "key_frame": key,
+        "face_id": obs.face_id if found else None,
+        "faces": [{"id": d.id, "box": d.box} for d in obs.faces],
+    })
+    return out

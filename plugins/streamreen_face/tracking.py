@@ -1,0 +1,154 @@
+"""Following one face through a video: detect, fit, judge the fit, re-detect when needed.
+
+The fit's confidence is how well two fits agree that start from different boxes (the
+tracked box, and one 10% larger and shifted by 5% of its width): on a face the regression
+trees converge to the same points, on anything else they do not. With ``d`` the mean
+distance between the two fits over the inter-ocular distance, confidence = exp(-(d/0.05)^2):
+measured on the real clips it is 0.8 to 0.98 on faces, and below 0.01 on noise, flat walls
+and faces shifted out of the box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .backends import LandmarkBackend
+from .detection import Detection, HogDetector, Identities, choose
+from .layout import box_of, inter_ocular, iou
+
+
+@dataclass
+class Observation:
+    """What the tracker found in one frame. Arrays are float32 image coordinates."""
+
+    found: bool
+    landmarks: np.ndarray | None = None  # (68, 2)
+    box: np.ndarray | None = None  # (4,) landmark bounding box [x0, y0, x1, y1]
+    confidence: float = 0.0
+    detected: bool = False  # a detection ran on this frame
+    new_track: bool = False  # not a continuation of the previous frame's face
+    face_id: int | None = None
+    faces: list[Detection] = field(default_factory=list)
+    cut: bool = False
+
+
+def fit_confidence(a: np.ndarray, b: np.ndarray) -> float:
+    """exp(-(d/0.05)^2), d the mean distance of two (68, 2) fits over the inter-ocular distance."""
+    d = float(np.linalg.norm(a - b, axis=1).mean() / max(float(inter_ocular(a)), 1e-6))
+    return float(np.exp(-((d / 0.05) ** 2)))
+
+
+def scene_cut(prev: np.ndarray | None, small: np.ndarray, threshold: float) -> bool:
+    """True when two (32, 32) thumbnails differ by more than ``threshold`` grey levels on average."""
+    return prev is not None and float(np.abs(small.astype(np.int16) - prev).mean()) > threshold
+
+
+class FaceTracker:
+    """Stateful landmark tracker over consecutive frames (one call per frame, in order)."""
+
+    def __init__(self, backend: LandmarkBackend, detector: HogDetector, *, redetect_every: int = 30,
+                 min_confidence: float = 0.3, cut_threshold: float = 30.0, select: str = "largest",
+                 track_id: int | None = None, lost_detect_every: int = 5) -> None:
+        self.backend = backend
+        self.detector = detector
+        self.redetect_every = redetect_every
+        self.min_confidence = min_confidence
+        self.cut_threshold = cut_threshold
+        self.select = select
+        self.track_id = track_id
+        self.lost_detect_every = lost_detect_every
+        self.identities = Identities()
+        self._landmarks: np.ndarray | None = None
+        self._box_from_landmarks: np.ndarray | None = None  # detector box relative to the landmark box
+        self._since_detect = 0
+        self._since_attempt = 10**9
+        self._thumb: np.ndarray | None = None
+        self._face_id: int | None = None
+        self._faces: list[Detection] = []
+
+    def _init_box(self, landmarks: np.ndarray) -> np.ndarray:
+        lb = box_of(landmarks)
+        size = lb[2:] - lb[:2]
+        rel = self._box_from_landmarks
+        assert rel is not None
+        return np.concatenate([lb[:2] + rel[:2] * size, lb[:2] + rel[2:] * size]).astype(np.float32)
+
+    def _fit(self, gray: np.ndarray, rgb: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, float]:
+        a = self.backend.fit(gray, rgb, box)
+        w = box[2] - box[0]
+        c = (box[:2] + box[2:]) / 2 + np.array([0.05 * w, 0.0])
+        half = (box[2:] - box[:2]) * 0.55
+        b = self.backend.fit(gray, rgb, np.concatenate([c - half, c + half]).astype(np.float32))
+        return a, fit_confidence(a, b)
+
+    def _detect(self, gray: np.ndarray, continuing: bool) -> Detection | None:
+        self._since_attempt = 0
+        self._since_detect = 0
+        self._faces = self.identities.assign(self.detector.detect(gray))
+        if continuing and self._landmarks is not None and self.select != "id":
+            target = box_of(self._landmarks)
+            overlapping = [d for d in self._faces if iou(d.box, target) > 0.2]
+            if overlapping:
+                return max(overlapping, key=lambda d: iou(d.box, target))
+        return choose(self._faces, self.select, gray.shape, self.track_id)
+
+    def _lose(self, obs: Observation) -> Observation:
+        self._landmarks = None
+        self._face_id = None
+        obs.found = False
+        obs.faces = list(self._faces)
+        return obs
+
+    def update(self, gray: np.ndarray, rgb: np.ndarray) -> Observation:
+        """Track the face into this frame. gray (H, W) uint8, rgb (H, W, 3) uint8."""
+        thumb = cv2.resize(gray, (32, 32), interpolation=cv2.INTER_AREA)
+        cut = scene_cut(self._thumb, thumb, self.cut_threshold)
+        self._thumb = thumb
+        self._since_detect += 1
+        self._since_attempt += 1
+        obs = Observation(found=False, cut=cut)
+        if cut:
+            self.identities.reset()
+            self._landmarks = None
+        tracking = self._landmarks is not None
+        if not tracking and self._since_attempt < self.lost_detect_every and not cut:
+            return self._lose(obs)
+        detection = None
+        if not tracking or self._since_detect >= self.redetect_every:
+            detection = self._detect(gray, tracking)
+            obs.detected = True
+            if detection is None:
+                return self._lose(obs)
+        if detection is not None:
+            landmarks, confidence = self._fit(gray, rgb, detection.box)
+            new_track = not tracking or detection.id != self._face_id
+        else:
+            landmarks, confidence = self._fit(gray, rgb, self._init_box(self._landmarks))
+            new_track = False
+            if confidence < self.min_confidence:
+                detection = self._detect(gray, True)
+                obs.detected = True
+                if detection is None:
+                    return self._lose(obs)
+                landmarks, confidence = self._fit(gray, rgb, detection.box)
+                new_track = detection.id != self._face_id
+        if confidence < self.min_confidence:
+            obs.confidence = confidence
+            return self._lose(obs)
+        if detection is not None:
+            lb = box_of(landmarks)
+            size = np.maximum(lb[2:] - lb[:2], 1.0)
+            self._box_from_landmarks = np.concatenate([(detection.box[:2] - lb[:2]) / size, (detection.box[2:] - lb[:2]) / size])
+            self._face_id = detection.id
+        self._landmarks = landmarks
+        obs.found = True
+        obs.landmarks = landmarks
+        obs.box = box_of(landmarks)
+        obs.confidence = confidence
+        obs.new_track = new_track
+        obs.face_id = self._face_id
+        obs.faces = list(self._faces)
+        return obs

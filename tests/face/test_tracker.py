@@ -1,0 +1,166 @@
+"""The tracker on synthetic clips with known answers, and the node's contract."""
+
+import json
+from fractions import Fraction
+
+import cv2
+import numpy as np
+import pytest
+
+from streamreen import Caps, Frame, PipelineError, launch_pipeline
+from streamreen.testing import caps_of, run_node
+from streamreen_face.layout import expression_measures, inter_ocular, jitter
+from streamreen_face.tracker_node import FACE_KEYS, Tracker
+from streamreen_face.tracking import fit_confidence
+
+from .synthetic import apply, frames_of, moving_clip, portrait
+
+
+def landmarks(out):
+    return [f.meta["landmarks"] for f in out]
+
+
+@pytest.mark.parametrize("mode", ["causal", "bidirectional"])
+def test_landmarks_follow_known_affine_motion(mode):
+    frames, transforms = moving_clip(24)
+    out = run_node(Tracker, frames, {"mode": mode})
+    assert [f.index for f in out] == list(range(24))
+    assert all(f.meta["face"] for f in out)
+    first = out[0].meta["landmarks"]
+    iod = float(inter_ocular(first))
+    for f, m in zip(out, transforms):
+        expected = apply(m, apply(cv2.invertAffineTransform(transforms[0]), first))
+        error = np.linalg.norm(f.meta["landmarks"] - expected, axis=1).mean() / iod
+        assert error < 0.06, f"frame {f.index}: mean error {error:.3f} inter-ocular distances"
+
+
+def test_correction_reduces_jitter_on_a_still_face_with_noise():
+    rng = np.random.default_rng(3)
+    image = portrait()
+    images = [np.clip(image + rng.normal(0, 6, image.shape), 0, 255).astype(np.uint8) for _ in range(30)]
+    out = run_node(Tracker, frames_of(images), {"mode": "causal"})
+    raw = np.array([f.meta["landmarks_raw"] for f in out])
+    corrected = np.array([f.meta["landmarks"] for f in out])
+    assert jitter(corrected) < 0.7 * jitter(raw)
+
+
+def test_metadata_layout():
+    frames, _ = moving_clip(6)
+    out = run_node(Tracker, frames, {"mode": "causal"})
+    meta = out[2].meta
+    assert FACE_KEYS <= set(meta)
+    assert meta["landmarks"].shape == (68, 2) and meta["landmarks"].dtype == np.float32
+    assert meta["landmarks_raw"].shape == (68, 2)
+    assert meta["face_box"].shape == (4,) and 0.3 <= meta["face_confidence"] <= 1.0
+    assert out[0].meta["key_frame"] and isinstance(meta["faces"], list) and meta["faces"][0]["id"] == meta["face_id"]
+
+
+def test_clip_without_a_face_passes_through_marked():
+    rng = np.random.default_rng(0)
+    images = [rng.integers(0, 256, (240, 320, 3), dtype=np.uint8) for _ in range(8)] + [np.full((240, 320, 3), 90, np.uint8)] * 4
+    frames = frames_of(images)
+    out = run_node(Tracker, frames)
+    assert len(out) == 12
+    for f, o in zip(frames, out):
+        assert o.meta["face"] is False and o.meta["landmarks"] is None and o.meta["face_confidence"] == 0.0
+        assert np.array_equal(f.image, o.image)
+
+
+def test_face_lost_and_found_again():
+    image = portrait()
+    blank = np.full_like(image, 128)
+    out = run_node(Tracker, frames_of([image] * 6 + [blank] * 6 + [image] * 12), {"mode": "causal", "lost_detect_every": 1})
+    found = [f.meta["face"] for f in out]
+    assert found[:6] == [True] * 6 and found[6:12] == [False] * 6 and all(found[13:])
+
+
+def test_scene_cut_restarts_the_track():
+    image = portrait()
+    other = cv2.warpAffine(cv2.flip(image, 1), np.float32([[1, 0, -40], [0, 1, 30]]), (512, 512), borderMode=cv2.BORDER_REFLECT)
+    out = run_node(Tracker, frames_of([image] * 8 + [other] * 8), {"mode": "causal"})
+    assert all(f.meta["face"] for f in out)
+    before, after = out[7].meta["landmarks"], out[8].meta["landmarks"]
+    assert out[8].meta["key_frame"]  # a new track starts with a key frame
+    # after the cut the landmarks are on the new face at once, not dragged by the old one
+    expected_nose = np.array([512 - 1 - before[30, 0] - 40, before[30, 1] + 30])
+    assert np.linalg.norm(after[30] - expected_nose) < 6
+
+
+def two_faces(big_left: bool = True) -> np.ndarray:
+    face = portrait()[60:200, 150:300]
+    canvas = np.full((300, 640, 3), 200, np.uint8)
+    large = cv2.resize(face, None, fx=1.4, fy=1.4)
+    small = face
+    if big_left:
+        canvas[40 : 40 + large.shape[0], 20 : 20 + large.shape[1]] = large
+        canvas[60 : 60 + small.shape[0], 440 : 440 + small.shape[1]] = small
+    else:
+        canvas[60 : 60 + small.shape[0], 20 : 20 + small.shape[1]] = small
+        canvas[40 : 40 + large.shape[0], 420 : 420 + large.shape[1]] = large
+    return canvas
+
+
+@pytest.mark.parametrize("select, side", [("largest", "left"), ("central", "right")])
+def test_two_faces_follow_one_and_report_both(select, side):
+    canvas = two_faces()
+    out = run_node(Tracker, frames_of([canvas] * 10), {"select": select, "mode": "causal"})
+    x = [float(f.meta["landmarks"][:, 0].mean()) for f in out]
+    assert all((v < 320) == (side == "left") for v in x)
+    assert len(out[0].meta["faces"]) == 2
+    assert len({f.meta["face_id"] for f in out}) == 1
+
+
+def test_select_by_id():
+    canvas = two_faces()
+    first = run_node(Tracker, frames_of([canvas] * 2), {"mode": "causal"})
+    ids = {d["id"]: d["box"] for d in first[0].meta["faces"]}
+    right = max(ids, key=lambda i: ids[i][0])
+    out = run_node(Tracker, frames_of([canvas] * 5), {"select": "id", "track_id": right, "mode": "causal"})
+    assert all(f.meta["face_id"] == right and f.meta["landmarks"][:, 0].mean() > 320 for f in out)
+
+
+def test_fit_confidence_separates_agreeing_and_disagreeing_fits():
+    frames, _ = moving_clip(2)
+    out = run_node(Tracker, frames, {"mode": "causal"})
+    a = out[0].meta["landmarks_raw"]
+    assert fit_confidence(a, a) == pytest.approx(1.0)
+    assert fit_confidence(a, a + 0.2 * inter_ocular(a)) < 0.01
+
+
+def test_lookahead_depends_on_mode():
+    graph = launch_pipeline("testsrc ! tracker ! nullsink")
+    assert graph.nodes["tracker0"].lookahead() == 30
+    graph = launch_pipeline("testsrc live=true ! tracker ! nullsink")
+    assert graph.nodes["tracker0"].lookahead() == 0
+    graph = launch_pipeline("testsrc ! tracker correct=false ! nullsink")
+    assert graph.nodes["tracker0"].lookahead() == 0
+
+
+@pytest.mark.parametrize("line, message", [
+    ("testsrc ! tracker backend=mediapipe ! nullsink", "unknown landmark backend 'mediapipe'"),
+    ("testsrc ! tracker select=id ! nullsink", "select=id needs track_id"),
+    ("testsrc ! tracker r=0 ! nullsink", "expected at least 1"),
+    ("testsrc ! tracker select=biggest ! nullsink", "expected one of largest, central, id"),
+])
+def test_bad_properties(line, message):
+    with pytest.raises(PipelineError, match=message):
+        launch_pipeline(line)
+
+
+def test_bidirectional_waits_at_most_max_key_gap_frames():
+    frames, _ = moving_clip(40, angle=0.0, scale=0.0)
+    node = Tracker(Tracker.Props(mode="bidirectional", max_key_gap=8, min_key_gap=2))
+    node.in_caps = {"sink": caps_of(frames)}
+    node.out_caps = node.configure(node.in_caps)
+    node.start()
+    try:
+        held = 0
+        emitted = []
+        for f in frames:
+            emitted += node.process(f, "sink")
+            held = max(held, f.index + 1 - len(emitted))
+        emitted += node.flush()
+    finally:
+        node.stop()
+    assert [f.index for f in emitted] == list(range(40))
+    assert held <= 8
