@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import json
+import os
 import logging
 import re
 import signal
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from ._dot import write_graph
 from ._errors import NodeError, PipelineError, PluginError, StreamreenError
@@ -44,6 +47,7 @@ def _run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stats", action="store_true", help="print a per-node table and the latency distribution at the end")
     p.add_argument("--max-latency", type=_latency, metavar="MS", help="live latency budget (default 500 ms for live pipelines)")
     p.add_argument("--queue-size", type=int, metavar="N", help="frames per link queue (default 4, live 2)")
+    p.add_argument("--report", metavar="FILE", help="write the nodes' reports as JSON (one node: its report; several: by node name)")
     _common(p)
 
 
@@ -135,6 +139,10 @@ def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
         console.close()
     if args.stats:
         print(report.table(), file=sys.stderr)
+    if args.report:
+        write_reports(graph, args.report)
+        if not args.quiet:
+            print(f"wrote {args.report}", file=sys.stderr)
     if not args.quiet:
         fps = sum(n.frames_in for n in report.nodes if not graph.nodes[n.name].outputs) / max(report.elapsed, 1e-9)
         state = "interrupted" if report.interrupted else "done"
@@ -143,18 +151,35 @@ def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
     return EXIT_INTERRUPTED if report.interrupted else EXIT_OK
 
 
+def write_reports(graph: Graph, path: str) -> None:
+    """Write the reports of the graph's nodes to ``path`` (atomically)."""
+    reports = {name: r for name, node in graph.nodes.items() if (r := node.report()) is not None}
+    data = next(iter(reports.values())) if len(reports) == 1 else reports
+    target = Path(path)
+    part = target.with_name(f".{target.name}.part")
+    part.write_text(json.dumps(data, indent=1, default=str))
+    os.replace(part, target)
+
+
 def _info(console: Console, text: str) -> None:
     from ._bus import Message
 
     console(Message("info", text))
 
 
+def _check_report_folder(args: argparse.Namespace) -> None:
+    if args.report and not Path(args.report).resolve().parent.is_dir():
+        raise PipelineError(f"--report: folder does not exist: {Path(args.report).resolve().parent}")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    _check_report_folder(args)
     graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
     return run_graph_cli(graph, args)
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
+    _check_report_folder(args)
     graph = launch_pipeline(" ".join(args.description), registry=_registry(args))
     return run_graph_cli(graph, args)
 

@@ -100,6 +100,10 @@ class Node:
     def stop(self) -> None:
         """Release resources. Always called once ``start`` succeeded, even after an error."""
 
+    def report(self) -> dict[str, Any] | None:
+        """A JSON-ready summary of the run, written by ``streamreen run --report`` (None: none)."""
+        return None
+
     # -- services ----------------------------------------------------------------
     def post(self, kind: str, text: str, **data: Any) -> None:
         """Post a message (``warning``, ``info``, ...) on the pipeline bus."""

@@ -9,8 +9,23 @@ from streamreen.testing import caps_of, make_frames, run_node
 REGISTRY = default_registry()
 
 
-def cases(tmp_path):
-    """Properties and input pads for every node type the project ships."""
+def face_stages(tmp_path):
+    """Frames as each face node receives them, and a database: a 6-frame portrait clip."""
+    from face.synthetic import moving_clip, write_video
+    from streamreen.testing import run_graph
+
+    frames, _ = moving_clip(6)
+    video = write_video(tmp_path / "face.mp4", [f.image for f in frames])
+    db = tmp_path / "face.srcdb"
+    run_graph(f"decoder location={video} ! tracker ! srcdb location={db}")
+    stages = run_graph(f"decoder location={video} ! tracker ! tee name=t ! listsink key=tracked "
+                       f"t. ! features db={db} ! tee name=f ! listsink key=featured "
+                       f"f. ! clusterer window=3 ! listsink key=clustered")
+    return db, stages
+
+
+def cases(tmp_path, db):
+    """Properties for every node type the project ships (``db``: a source database)."""
     clip = make_clip(tmp_path / "c.mp4", frames=6)
     return {
         "decoder": {"location": str(clip)},
@@ -27,21 +42,36 @@ def cases(tmp_path):
         "sidebyside": {},
         "tracker": {},
         "drawlandmarks": {},
+        "srcdb": {"location": str(tmp_path / "out.srcdb")},
+        "features": {"db": str(db)},
+        "clusterer": {"window": 3},
+        "matcher": {"db": str(db), "report": str(tmp_path / "r.json")},
     }
 
 
-def test_every_node_has_a_contract_case(tmp_path):
-    assert set(REGISTRY.names()) <= set(cases(tmp_path)), "add new nodes to the contract cases"
+FACE_INPUT = {"srcdb": "tracked", "features": "tracked", "clusterer": "featured", "matcher": "clustered"}
+
+
+@pytest.fixture(scope="module")
+def face_data(tmp_path_factory):
+    return face_stages(tmp_path_factory.mktemp("face"))
+
+
+def test_every_node_has_a_contract_case(tmp_path, face_data):
+    assert set(REGISTRY.names()) <= set(cases(tmp_path, face_data[0])), "add new nodes to the contract cases"
 
 
 @pytest.mark.parametrize("type_name", REGISTRY.names())
-def test_node_lifecycle(type_name, tmp_path):
-    props = cases(tmp_path)[type_name]
+def test_node_lifecycle(type_name, tmp_path, face_data):
+    props = cases(tmp_path, face_data[0])[type_name]
     cls = REGISTRY.get(type_name)
     node = cls(cls.Props(**props), type_name)
-    frames = make_frames(4, 16, 12)
-    for f in frames:
-        f.meta.update(landmarks=None, landmarks_raw=None, faces=[])
+    if type_name in FACE_INPUT:
+        frames = [f.replace() for f in face_data[1][FACE_INPUT[type_name]]]
+    else:
+        frames = make_frames(4, 16, 12)
+        for f in frames:
+            f.meta.update(landmarks=None, landmarks_raw=None, faces=[])
     if cls.is_source():
         node.out_caps = node.configure({})
         node.start()

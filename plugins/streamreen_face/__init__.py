@@ -9,9 +9,10 @@ from __future__ import annotations
 from streamreen import Registry
 
 from .draw_node import DrawLandmarks
+from .match_nodes import Clusterer, Features, Matcher, SrcDb
 from .tracker_node import Tracker
 
-NODES = (Tracker, DrawLandmarks)
+NODES = (Tracker, DrawLandmarks, SrcDb, Features, Clusterer, Matcher)
 
 __all__ = ["NODES", "register"]
 

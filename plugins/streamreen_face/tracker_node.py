@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import OrderedDict
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,7 +78,8 @@ class Tracker(Node):
             raise ValueError("select=id needs track_id")
         live = bool(caps["sink"].extra.get("live"))
         self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
-        return super().configure(caps)
+        out = super().configure(caps)
+        return out.replace(extra={**out.extra, "tracker": dataclasses.asdict(p)})
 
     def lookahead(self) -> int:
         bidirectional = getattr(self, "_bidirectional", self.props.mode == "bidirectional")

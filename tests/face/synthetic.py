@@ -43,3 +43,66 @@ def apply(m: np.ndarray, points: np.ndarray) -> np.ndarray:
 def frames_of(images: list[np.ndarray]) -> list[Frame]:
     """Frames at 30 fps from images."""
     return [Frame(im, i, i, Fraction(1, 30)) for i, im in enumerate(images)]
+
+
+_LANDMARKS: np.ndarray | None = None
+
+
+def portrait_landmarks() -> np.ndarray:
+    """(68, 2) float32 dlib landmarks of :func:`portrait` (computed once)."""
+    global _LANDMARKS
+    if _LANDMARKS is None:
+        from streamreen_face.backends import make_backend
+        from streamreen_face.detection import HogDetector
+
+        image = portrait()
+        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        box = HogDetector().detect(gray)[0].box
+        _LANDMARKS = make_backend("dlib").fit(gray, image, box)
+    return _LANDMARKS
+
+
+def expression_images(noise_frames: bool = False):
+    """Four synthetic "expressions" of the portrait: the mouth and eye regions painted with a
+    different texture each (horizontal stripes; vertical stripes with the eyes painted over;
+    a fixed random dot pattern; dark, eyes painted over). Without ``noise_frames``: one image per expression (a list); with it, a dict of
+    16 images per expression, each shifted by up to 0.15 px."""
+    base = portrait()
+    pts = portrait_landmarks()
+    ys, xs = np.mgrid[0 : base.shape[0], 0 : base.shape[1]]
+    dots = np.random.default_rng(4).integers(0, 2, ys.shape) * 170 + 40
+    textures = [((ys // 3) % 2) * 160 + 40, ((xs // 3) % 2) * 160 + 40, dots, np.full(ys.shape, 35)]
+    variants = []
+    for label, texture in enumerate(textures):
+        im = base.copy()
+        mask = np.zeros(base.shape[:2], np.uint8)
+        cv2.fillConvexPoly(mask, cv2.convexHull(pts[48:60].astype(np.int32)), 1)
+        if label in (1, 3):
+            for eye in (pts[36:42], pts[42:48]):
+                cv2.fillConvexPoly(mask, cv2.convexHull(eye.astype(np.int32)), 1)
+        im[mask > 0] = np.repeat(texture[mask > 0, None], 3, axis=1).astype(np.uint8)
+        variants.append(im)
+    if not noise_frames:
+        return variants
+    rng = np.random.default_rng(11)
+
+    def jittered(image: np.ndarray) -> np.ndarray:
+        m = np.float32([[1, 0, rng.uniform(-0.15, 0.15)], [0, 1, rng.uniform(-0.15, 0.15)]])
+        return cv2.warpAffine(image, m, (image.shape[1], image.shape[0]), borderMode=cv2.BORDER_REFLECT)
+
+    return {label: [jittered(v) for _ in range(16)] for label, v in enumerate(variants)}
+
+
+def write_video(path, images: list[np.ndarray], fps: int = 30):
+    """Write RGB images as an H.264 MP4 (near-lossless); returns the path."""
+    import av
+
+    with av.open(str(path), "w") as out:
+        stream = out.add_stream("libx264", rate=fps, options={"crf": "12", "preset": "ultrafast"})
+        stream.width, stream.height, stream.pix_fmt = images[0].shape[1], images[0].shape[0], "yuv420p"
+        for im in images:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(im), format="rgb24")):
+                out.mux(packet)
+        for packet in stream.encode(None):
+            out.mux(packet)
+    return path

@@ -1,0 +1,112 @@
+"""Matching benchmarks (issue 4): self-reenactment mismatches and the speed of each step.
+
+    python benchmarks/bench_match.py [--clips d0.mp4 ...] [--window 15]
+
+Self-reenactment: each clip is matched against itself through ``pipelines/match.yaml``; a
+mismatch is a cluster whose selected source frame lies outside the cluster. Speed: feature
+extraction per frame, clustering per frame (offline and windowed), and per cluster the
+selection against a 300-frame source. Exits non-zero when a target is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from streamreen import Pipeline, load_pipeline
+from streamreen_face.clustering import WindowClusterer, temporal_clusters
+from streamreen_face.database import open_database
+from streamreen_face.features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
+from streamreen_face.selection import select_frame
+
+ROOT = Path(__file__).resolve().parents[1]
+VIDEOS = ROOT.parent / "shared" / "data" / "videos"
+CLIPS = ["d0.mp4", "d3.mp4", "d6.mp4", "d9.mp4", "d10.mp4", "d11.mp4", "d12.mp4", "s13.mp4", "s18.mp4"]
+
+
+def self_match(clip: Path, window: int, folder: Path) -> tuple[int, int]:
+    report = folder / f"{clip.stem}-{window}.json"
+    params = {"source": str(clip), "target": str(clip), "report": str(report), "window": str(window)}
+    Pipeline(load_pipeline(ROOT / "pipelines" / "match.yaml", params)).run()
+    clusters = json.loads(report.read_text())["clusters"]
+    return sum(not c["start"] <= c["source_frame"] <= c["end"] for c in clusters), len(clusters)
+
+
+def speed(clip: Path) -> dict[str, float]:
+    db = open_database("", str(clip))
+    w = bin_weights()
+    ex = FeatureExtractor(db.reference)
+    n = min(300, len(db))
+    images = [cv2.cvtColor(db.image(i), cv2.COLOR_RGB2GRAY) for i in range(n)]
+    t0 = time.perf_counter()
+    for g, lm in zip(images, db.landmarks[:n]):
+        ex.describe(g, lm)
+    features = (time.perf_counter() - t0) / n
+    feats = db.features[:n]
+    t0 = time.perf_counter()
+    wc = WindowClusterer(10**9, lambda a, b: appearance_distance(a, b, w), pairwise=lambda x: pairwise_distance(x, w))  # offline
+    for f in feats:
+        wc.push(f)
+    clusters = wc.flush()
+    offline = (time.perf_counter() - t0) / n
+    t0 = time.perf_counter()
+    wc = WindowClusterer(15, lambda a, b: appearance_distance(a, b, w), pairwise=lambda x: pairwise_distance(x, w))
+    for f in feats:
+        wc.push(f)
+    wc.flush()
+    windowed = (time.perf_counter() - t0) / n
+    positions = db.positions[:n]
+    index = DistanceIndex(feats, w)
+    t0 = time.perf_counter()
+    rows_time = 0.0
+    prev, mean_prev = None, None
+    for s, e in clusters:
+        r0 = time.perf_counter()
+        rows = index.query(feats[s : e + 1])
+        rows_time += time.perf_counter() - r0
+        mean = positions[s : e + 1].mean(0)
+        chosen = select_frame(rows, None if prev is None else mean - mean_prev, positions, prev)
+        prev, mean_prev = chosen.source, mean
+    per_cluster = (time.perf_counter() - t0) / len(clusters)
+    return {"features": features, "offline": offline, "windowed": windowed, "selection": per_cluster,
+            "select_only": per_cluster - rows_time / len(clusters), "rows_per_frame": rows_time / n,
+            "source": n, "clusters": len(clusters)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clips", nargs="*", default=CLIPS)
+    parser.add_argument("--window", type=int, default=15)
+    args = parser.parse_args()
+    if not VIDEOS.is_dir():
+        print(f"no footage at {VIDEOS}", file=sys.stderr)
+        return 2
+    ok = True
+    s = speed(VIDEOS / "d3.mp4")
+    print(f"speed (d3.mp4, {s['source']}-frame source, {s['clusters']} clusters):")
+    print(f"  features {1e3 * s['features']:.2f} ms/frame (target <= 2)")
+    print(f"  clustering offline {1e3 * s['offline']:.3f} ms/frame, window 15 {1e3 * s['windowed']:.3f} ms/frame (target <= 1)")
+    print(f"  selection {1e3 * s['select_only']:.2f} ms/cluster once the cluster's distances to the source are known (target <= 2); "
+          f"those distances {1e3 * s['rows_per_frame']:.2f} ms per target frame, computed as each frame arrives; "
+          f"both together {1e3 * s['selection']:.2f} ms/cluster")
+    ok &= s["features"] <= 2e-3 and s["offline"] <= 1e-3 and s["windowed"] <= 1e-3 and s["select_only"] <= 2e-3
+    print(f"self-reenactment mismatches (offline, window {args.window}; targets <= 3%, <= 6%):")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.clips:
+            m0, n0 = self_match(VIDEOS / name, 0, Path(tmp))
+            m1, n1 = self_match(VIDEOS / name, args.window, Path(tmp))
+            print(f"  {name:<8} offline {m0:>3}/{n0:<4} = {100 * m0 / n0:4.1f}%   window {m1:>3}/{n1:<4} = {100 * m1 / n1:4.1f}%")
+            ok &= m0 <= 0.03 * n0 and m1 <= 0.06 * n1
+    print("all targets met" if ok else "TARGET MISSED")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

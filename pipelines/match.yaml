@@ -1,0 +1,23 @@
+# match.yaml: tracking, features, temporal clustering and frame selection, no face transfer.
+#
+#   streamreen run pipelines/match.yaml source=USER.mp4 target=ACTOR.mp4 report=REPORT.json [window=0] [db=USER.srcdb]
+#
+# The report lists every target cluster (start, end, centre) with the source frame selected
+# for it and the appearance and motion distances.
+description: Match a target video against a source video and write the selections as JSON.
+params:
+  source: {help: the user's source video}
+  target: {help: the actor's target video}
+  report: {help: the JSON report to write}
+  db: {default: "", help: "source database; empty: a cache file built from the source on demand"}
+  window: {default: 0, help: "clustering lookahead window in frames; 0 = whole video (offline)"}
+  tau: {default: 0.8, help: weight of the motion distance}
+nodes:
+  tgt: {type: decoder, location: "${target}"}
+  track: {type: tracker}
+  feat: {type: features, db: "${db}", source: "${source}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, db: "${db}", source: "${source}", tau: "${tau}", report: "${report}"}
+  out: {type: nullsink}
+links:
+  - tgt -> track -> feat -> cluster -> match -> out

@@ -1,0 +1,329 @@
+"""Nodes of the matching step: ``srcdb``, ``features``, ``clusterer``, ``matcher``."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from streamreen import Caps, Frame, MediaError, Node, prop
+
+from .clustering import STOP_RULES, WindowClusterer
+from .database import FORMAT, VERSION, SourceDatabase, build_params, database_key, open_database, read_header
+from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
+from .layout import inter_ocular
+from .selection import Selection, select_frame
+
+TRACKED = frozenset({"face", "landmarks"})
+
+
+@dataclass
+class SrcDbProps:
+    location: str = prop(doc="the source database file to write (.srcdb)")
+    reference: int = prop(0, min=0, doc="source frame index of the reference shape: the first frame with a face from here on (the user at rest)")
+    quality: int = prop(92, min=10, max=100, doc="JPEG quality of the stored frames")
+
+
+class SrcDb(Node):
+    """Build a source database from a tracked source video (see docs/matching.md).
+
+    Keeps, per frame with a face, the landmarks, the alignment to the reference shape, the
+    LBP descriptor and the frame (JPEG). A source without a usable face frame is an error.
+    """
+
+    type_name = "srcdb"
+    inputs = {"sink": Caps(meta=TRACKED)}
+    outputs: dict[str, Caps] = {}
+    Props = SrcDbProps
+    drop_late = False
+
+    def configure(self, caps: dict[str, Caps]) -> None:
+        folder = Path(self.props.location).resolve().parent
+        if not folder.is_dir():
+            raise ValueError(f"output folder does not exist: {folder}")
+        extra = caps["sink"].extra
+        self._source = extra.get("source")
+        self._tracker = extra.get("tracker", {})
+        self._size = (caps["sink"].width, caps["sink"].height)
+        rate = caps["sink"].rate
+        self._rate = [rate.numerator, rate.denominator] if rate else [30, 1]
+        return None
+
+    def start(self) -> None:
+        self._waiting: list[tuple[int, np.ndarray, np.ndarray, bytes]] = []
+        self._extractor: FeatureExtractor | None = None
+        self._rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bytes]] = []
+        self._done = False
+
+    def process(self, frame: Frame, pad: str) -> None:
+        if not frame.meta.get("face"):
+            return None
+        landmarks = frame.meta["landmarks"]
+        ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, self.props.quality])
+        if not ok:
+            raise MediaError(f"cannot encode source frame {frame.index}")
+        gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
+        if self._extractor is None:
+            if frame.index < self.props.reference:
+                return None
+            self._extractor = FeatureExtractor(landmarks)
+            self._reference_index = frame.index
+        feature, aligned = self._extractor.describe(gray, landmarks)
+        self._rows.append((frame.index, landmarks, self._extractor.alignment(landmarks).astype(np.float32), aligned, feature, jpeg.tobytes()))
+        return None
+
+    def flush(self) -> None:
+        if not self._rows:
+            where = f" from frame {self.props.reference} on" if self.props.reference else ""
+            raise MediaError(f"no usable face frame in the source video{where}: the database would be empty")
+        self._done = True
+        return None
+
+    def stop(self) -> None:
+        if not self._done:
+            return
+        indices, landmarks, affines, aligned, features, jpegs = zip(*self._rows)
+        offsets = np.cumsum([0] + [len(j) for j in jpegs]).astype(np.int64)
+        params = build_params(self._tracker, self.props.reference)
+        header = {
+            "format": FORMAT, "version": VERSION, "source": self._source, "params": params,
+            "key": database_key(self._source, params) if self._source and os.path.isfile(self._source) else "",
+            "size": list(self._size), "rate": self._rate, "reference_frame": self._reference_index,
+        }
+        db = SourceDatabase(header, np.array(indices, np.int64), np.array(landmarks, np.float32), np.array(affines, np.float32),
+                            np.array(aligned, np.float32), np.array(features, np.float32), self._extractor.reference,
+                            np.frombuffer(b"".join(jpegs), np.uint8), offsets)
+        db.save(self.props.location)
+        self.post("info", f"wrote {self.props.location} ({len(indices)} face frames, reference frame {self._reference_index})")
+
+
+@dataclass
+class DbProps:
+    db: str = prop("", doc="the source database (.srcdb); empty: a cache file named after the source")
+    source: str = prop("", doc="the user's source video; the database is built from it when missing or stale")
+
+
+def check_db_props(props: Any) -> None:
+    """ValueError when neither a usable db nor a source is given (checked before frames)."""
+    if props.source:
+        if not Path(props.source).is_file():
+            raise ValueError(f"source video not found: {props.source}")
+        return
+    if not props.db:
+        raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
+    if not Path(props.db).is_file():
+        raise ValueError(f"source database not found: {props.db}; give source=VIDEO to build it")
+    try:
+        read_header(props.db)
+    except MediaError as exc:
+        raise ValueError(str(exc)) from None
+
+
+class _UsesDatabase(Node):
+    """A node that loads (or builds on demand) the source database in ``start``."""
+
+    def configure(self, caps: dict[str, Caps]) -> Caps | None:
+        check_db_props(self.props)
+        return super().configure(caps)
+
+    def start(self) -> None:
+        self.db = open_database(self.props.db, self.props.source, on_build=lambda text: self.post("info", text))
+
+
+@dataclass
+class FeaturesProps(DbProps):
+    pass
+
+
+class Features(_UsesDatabase):
+    """Align each tracked frame to the source's reference shape and compute its LBP descriptor.
+
+    Adds ``lbp`` ((2625,) float32) and ``aligned_landmarks`` ((68, 2) float32, reference
+    coordinates) to frames with a face; frames without pass unchanged.
+    """
+
+    type_name = "features"
+    inputs = {"sink": Caps(meta=TRACKED)}
+    provides = frozenset({"lbp", "aligned_landmarks"})
+    Props = FeaturesProps
+
+    def start(self) -> None:
+        super().start()
+        self._extractor = FeatureExtractor(self.db.reference)
+
+    def process(self, frame: Frame, pad: str) -> Frame:
+        out = frame.replace()
+        if frame.meta.get("face"):
+            gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
+            out.meta["lbp"], out.meta["aligned_landmarks"] = self._extractor.describe(gray, frame.meta["landmarks"])
+        else:
+            out.meta["lbp"] = out.meta["aligned_landmarks"] = None
+        return out
+
+
+@dataclass
+class ClustererProps:
+    window: int = prop(0, min=0, doc="frames in the sliding lookahead window; 0: cluster the whole video at its end (offline)")
+    stop: str = prop("exhausted", choices=STOP_RULES, doc="end when no pair can merge (exhausted) or at the first pair that fails (first-failure, the paper's wording)")
+
+
+class Clusterer(Node):
+    """Split the target into consecutive clusters of similar expression (paper 5.2).
+
+    Adds ``cluster`` (id), ``cluster_start``, ``cluster_end`` and ``cluster_center`` (frame
+    indices) to frames with a face. Frames of a cluster leave together once it is
+    committed; a frame without a face ends the clusters before it and passes with
+    ``cluster=None``. With ``window=W`` no frame waits more than W frames.
+    """
+
+    type_name = "clusterer"
+    inputs = {"sink": Caps(meta=frozenset({"lbp"}))}
+    provides = frozenset({"cluster", "cluster_start", "cluster_end", "cluster_center"})
+    Props = ClustererProps
+    drop_late = False
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
+        self._total = caps["sink"].extra.get("frames")
+        return super().configure(caps)
+
+    def lookahead(self) -> int:
+        if self.props.window:
+            return self.props.window
+        return int(getattr(self, "_total", None) or 10**6)
+
+    def start(self) -> None:
+        self._weights = bin_weights()
+        self._held: list[Frame] = []
+        self._next_id = 0
+        self._window = self._new_window()
+
+    def _new_window(self) -> WindowClusterer:
+        window = self.props.window or 10**9
+        return WindowClusterer(window, lambda a, b: appearance_distance(a, b, self._weights), self.props.stop,
+                               pairwise=lambda x: pairwise_distance(x, self._weights))
+
+    def _release(self, clusters: list[tuple[int, int]]) -> list[Frame]:
+        out = []
+        for start, end in clusters:
+            frames, self._held = self._held[: end - start + 1], self._held[end - start + 1 :]
+            first, last = frames[0].index, frames[-1].index
+            centre = frames[(len(frames) - 1) // 2].index
+            for f in frames:
+                g = f.replace()
+                g.meta.update(cluster=self._next_id, cluster_start=first, cluster_end=last, cluster_center=centre)
+                out.append(g)
+            self._next_id += 1
+        return out
+
+    def process(self, frame: Frame, pad: str) -> list[Frame]:
+        if frame.meta.get("lbp") is None:
+            out = self._release(self._window.flush())
+            self._window = self._new_window()
+            g = frame.replace()
+            g.meta.update(cluster=None, cluster_start=None, cluster_end=None, cluster_center=None)
+            return out + [g]
+        self._held.append(frame)
+        return self._release(self._window.push(frame.meta["lbp"]))
+
+    def flush(self) -> list[Frame]:
+        return self._release(self._window.flush())
+
+
+@dataclass
+class MatcherProps(DbProps):
+    tau: float = prop(0.8, min=0, doc="weight of the motion distance against the appearance distance (paper: 0.8)")
+    report: str = prop("", doc="write the clusters and selections as JSON to this file")
+
+
+class Matcher(_UsesDatabase):
+    """Select one source frame per target cluster by appearance and motion (paper 5.2).
+
+    Adds ``source_frame`` (the selected frame's index in the source video) and ``selection``
+    (cluster id, centre, distances) to every frame of a cluster. ``report=FILE`` (or
+    ``streamreen run --report``) writes every cluster's start, end, centre, selected source
+    frame and distances, with the parameters, as JSON.
+    """
+
+    type_name = "matcher"
+    inputs = {"sink": Caps(meta=frozenset({"lbp", "aligned_landmarks", "cluster"}))}
+    provides = frozenset({"source_frame", "selection"})
+    Props = MatcherProps
+    drop_late = False
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
+        if self.props.report:
+            folder = Path(self.props.report).resolve().parent
+            if not folder.is_dir():
+                raise ValueError(f"report folder does not exist: {folder}")
+        return super().configure(caps)
+
+    def start(self) -> None:
+        super().start()
+        self._index = DistanceIndex(self.db.features, bin_weights())
+        self._positions = self.db.positions
+        self._scale = 1.0 / float(inter_ocular(self.db.reference))
+        self._cluster: list[tuple[Frame, np.ndarray]] = []
+        self._previous: tuple[np.ndarray, int] | None = None  # mean positions of C^(k-1), selected source
+        self.clusters: list[dict[str, Any]] = []
+
+    def process(self, frame: Frame, pad: str) -> list[Frame]:
+        if frame.meta.get("cluster") is None:
+            self._previous = None  # a stretch without a face breaks the motion chain
+            g = frame.replace()
+            g.meta.update(source_frame=None, selection=None)
+            return [g]
+        row = self._index.query(frame.meta["lbp"])[0]
+        self._cluster.append((frame, row))
+        if frame.index < frame.meta["cluster_end"]:
+            return []
+        return self._select()
+
+    def _select(self) -> list[Frame]:
+        frames = [f for f, _ in self._cluster]
+        rows = np.stack([r for _, r in self._cluster])
+        self._cluster = []
+        mean_positions = np.mean([f.meta["aligned_landmarks"] for f in frames], axis=0) * self._scale
+        v_target = None
+        previous = None
+        if self._previous is not None:
+            v_target = mean_positions - self._previous[0]
+            previous = self._previous[1]
+        chosen: Selection = select_frame(rows, v_target, self._positions, previous, self.props.tau)
+        self._previous = (mean_positions, chosen.source)
+        meta = frames[0].meta
+        info = {
+            "cluster": meta["cluster"], "start": meta["cluster_start"], "end": meta["cluster_end"],
+            "center": meta["cluster_center"], "source_frame": int(self.db.indices[chosen.source]),
+            "appearance": round(chosen.appearance, 6), "motion": None if chosen.motion is None else round(chosen.motion, 6),
+            "total": round(chosen.total, 6),
+        }
+        self.clusters.append(info)
+        out = []
+        for f in frames:
+            g = f.replace()
+            g.meta.update(source_frame=info["source_frame"], selection=info)
+            out.append(g)
+        return out
+
+    def flush(self) -> list[Frame]:
+        return self._select() if self._cluster else []
+
+    def report(self) -> dict[str, Any]:
+        """The clusters and selections so far, with the parameters."""
+        return {
+            "parameters": {"tau": self.props.tau, "db": self.props.db, "source": self.props.source or self.db.header.get("source"),
+                           "reference_frame": self.db.header.get("reference_frame"), "source_frames": len(self.db)},
+            "clusters": list(self.clusters),
+        }
+
+    def stop(self) -> None:
+        if self.props.report and hasattr(self, "clusters"):
+            path = Path(self.props.report)
+            part = path.with_name(f".{path.name}.part")
+            part.write_text(json.dumps(self.report(), indent=1))
+            os.replace(part, path)
