@@ -20,7 +20,9 @@ def face_stages(tmp_path):
     run_graph(f"decoder location={video} ! tracker ! srcdb location={db}")
     stages = run_graph(f"decoder location={video} ! tracker ! tee name=t ! listsink key=tracked "
                        f"t. ! features db={db} ! tee name=f ! listsink key=featured "
-                       f"f. ! clusterer window=3 ! listsink key=clustered")
+                       f"f. ! clusterer window=3 ! tee name=c ! listsink key=clustered "
+                       f"c. ! matcher db={db} ! tee name=m ! listsink key=matched "
+                       f"m. ! warper db={db} ! listsink key=warped")
     return db, stages
 
 
@@ -46,10 +48,13 @@ def cases(tmp_path, db):
         "features": {"db": str(db)},
         "clusterer": {"window": 3},
         "matcher": {"db": str(db), "report": str(tmp_path / "r.json")},
+        "warper": {"db": str(db)},
+        "blender": {},
     }
 
 
-FACE_INPUT = {"srcdb": "tracked", "features": "tracked", "clusterer": "featured", "matcher": "clustered"}
+FACE_INPUT = {"srcdb": "tracked", "features": "tracked", "clusterer": "featured", "matcher": "clustered",
+              "warper": "matched", "blender": "warped"}
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,9 @@ from streamreen import Registry
 from .draw_node import DrawLandmarks
 from .match_nodes import Clusterer, Features, Matcher, SrcDb
 from .tracker_node import Tracker
+from .transfer_nodes import Blender, Warper
 
-NODES = (Tracker, DrawLandmarks, SrcDb, Features, Clusterer, Matcher)
+NODES = (Tracker, DrawLandmarks, SrcDb, Features, Clusterer, Matcher, Warper, Blender)
 
 __all__ = ["NODES", "register"]
 

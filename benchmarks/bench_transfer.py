@@ -1,0 +1,72 @@
+"""Transfer benchmark (issue 5): warper plus blender per frame, on one core.
+
+    python benchmarks/bench_transfer.py [--source d3.mp4] [--target d3.mp4] [--frames 150]
+
+Runs tracking, matching and the warper once, then times the warper and the blender over the
+same frames with OpenCV and BLAS held to one thread, reporting CPU seconds per frame and the
+size of the faces. Exits non-zero when the 10 ms target is missed.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from streamreen.testing import caps_of, run_graph  # noqa: E402
+from streamreen_face.transfer_nodes import Blender, Warper  # noqa: E402
+
+VIDEOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos"
+
+
+def timed(node, frames) -> tuple[float, list]:
+    """CPU seconds per frame of ``node`` over ``frames`` (start/stop excluded)."""
+    node.in_caps = {"sink": caps_of(frames)}
+    node.out_caps = node.configure(node.in_caps)
+    node.start()
+    out: list = []
+    try:
+        t0 = time.process_time()
+        for f in frames:
+            result = node.process(f, "sink")
+            out += [result] if hasattr(result, "image") else list(result or [])
+        out += list(node.flush() or [])
+        return (time.process_time() - t0) / len(frames), out
+    finally:
+        node.stop()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--source", default="d3.mp4")
+    parser.add_argument("--target", default="d3.mp4")
+    parser.add_argument("--frames", type=int, default=150)
+    args = parser.parse_args()
+    source, target = VIDEOS / args.source, VIDEOS / args.target
+    if not target.is_file():
+        print(f"no footage at {VIDEOS}", file=sys.stderr)
+        return 2
+    cv2.setNumThreads(1)
+    matched = run_graph(f"decoder location={target} max_frames={args.frames} ! tracker ! features source={source} "
+                        f"! clusterer window=15 ! matcher source={source} ! listsink")["out"]
+    warp_s, warped = timed(Warper(Warper.Props(source=str(source))), matched)
+    blend_s, _ = timed(Blender(), warped)
+    sizes = [np.ptp(f.meta["landmarks"][:, 0]) for f in matched if f.meta.get("landmarks") is not None]
+    total = warp_s + blend_s
+    print(f"{args.source} onto {args.target}, {len(matched)} frames {matched[0].image.shape[1]}x{matched[0].image.shape[0]}, "
+          f"face width (landmarks) median {np.median(sizes):.0f} px, one thread:")
+    print(f"  warper {1e3 * warp_s:.2f} ms/frame, blender {1e3 * blend_s:.2f} ms/frame, together {1e3 * total:.2f} (target <= 10)")
+    return 0 if total <= 0.010 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+# reenact.yaml: replace the actor's inner face in a target video with the user's face.
+#
+#   streamreen run pipelines/reenact.yaml source=USER.mp4 target=ACTOR.mp4 output=OUT.mp4 [report=REPORT.json]
+#
+# The user's source database is built on demand from source= (and cached), or given as db=.
+# The target's audio is copied through in sync.
+description: Automatic face reenactment (Garrido et al. 2014) of a target video with a source video's face.
+params:
+  source: {help: "the user's source video (a short recording going through expressions)"}
+  target: {help: the actor's target video}
+  output: {help: the reenacted video to write (.mp4)}
+  report: {default: "", help: "also write the clusters and selections as JSON here"}
+  db: {default: "", help: "source database; empty: built from the source on demand and cached"}
+  window: {default: 0, help: "clustering window in frames; 0 = the whole target (offline)"}
+  w_nr: {default: 0.65, help: "weight of the target shape against the source shapes (paper: 0.65)"}
+  crf: {default: 18, help: "H.264 quality of the output"}
+nodes:
+  tgt: {type: decoder, location: "${target}"}
+  track: {type: tracker}
+  feat: {type: features, db: "${db}", source: "${source}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, db: "${db}", source: "${source}", report: "${report}"}
+  warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}"}
+  blend: {type: blender}
+  enc: {type: encoder, location: "${output}", crf: "${crf}"}
+links:
+  - tgt -> track -> feat -> cluster -> match -> warp -> blend -> enc
