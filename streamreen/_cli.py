@@ -58,7 +58,8 @@ def build_parser(commands: Sequence[importlib.metadata.EntryPoint] = ()) -> argp
     sub.required = True
 
     p = sub.add_parser("run", help="run a YAML pipeline file", description="Run a YAML pipeline file; key=value sets its parameters.")
-    p.add_argument("pipeline", help="the pipeline file")
+    p.add_argument("pipeline", nargs="?", help="the pipeline file")
+    p.add_argument("--list", nargs="?", const="pipelines", metavar="DIR", help="list the pipelines in DIR (default ./pipelines) with their parameters")
     p.add_argument("params", nargs="*", metavar="key=value", help="pipeline parameters")
     _run_options(p)
     p.set_defaults(handler=_cmd_run)
@@ -86,7 +87,8 @@ def build_parser(commands: Sequence[importlib.metadata.EntryPoint] = ()) -> argp
 
 
 def _setup_logging(args: argparse.Namespace) -> None:
-    level = logging.DEBUG if args.verbose else (logging.ERROR if args.quiet else logging.WARNING)
+    verbose, quiet = getattr(args, "verbose", False), getattr(args, "quiet", False)
+    level = logging.DEBUG if verbose else (logging.ERROR if quiet else logging.WARNING)
     logging.basicConfig(level=level, format="%(name)s: %(message)s", stream=sys.stderr)
 
 
@@ -172,7 +174,28 @@ def _check_report_folder(args: argparse.Namespace) -> None:
         raise PipelineError(f"--report: folder does not exist: {Path(args.report).resolve().parent}")
 
 
+def list_pipelines(folder: str) -> int:
+    """Print every pipeline file in ``folder`` with its description and parameters."""
+    from ._yaml_loader import load_yaml
+
+    paths = sorted(Path(folder).glob("*.yaml"))
+    if not paths:
+        print(f"error: no pipeline files (*.yaml) in {folder}", file=sys.stderr)
+        return EXIT_USAGE
+    for path in paths:
+        spec = load_yaml(path)
+        print(f"{path}\n  {spec.description or '(no description)'}")
+        for param in spec.params.values():
+            default = "required" if param.required else f"default {param.default!r}"
+            print(f"    {param.name}=...  {param.help} ({default})")
+    return EXIT_OK
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    if args.list:
+        return list_pipelines(args.list)
+    if not args.pipeline:
+        raise PipelineError("streamreen run needs a pipeline file (or --list)")
     _check_report_folder(args)
     graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
     return run_graph_cli(graph, args)
@@ -282,6 +305,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into e.g. head, which stopped reading
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":

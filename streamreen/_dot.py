@@ -10,27 +10,44 @@ from ._graph import Graph
 
 
 def to_dot(graph: Graph) -> str:
-    """The graph in DOT: one box per node (type, non-default properties, lookahead), one
-    edge per link labelled with its caps."""
-    lines = ["digraph pipeline {", '  rankdir=LR;', '  node [shape=box, style="rounded,filled", fillcolor="#eef3fb", fontname="Helvetica"];', '  edge [fontname="Helvetica", fontsize=9];']
+    """The graph in DOT: one box per node (name, type, the properties set away from their
+    defaults, lookahead), one edge per link labelled with the stream's size and rate and the
+    metadata keys the upstream node adds."""
+    lines = ["digraph pipeline {", '  rankdir=TB;', '  node [shape=box, style="rounded,filled", fillcolor="#eef3fb", fontname="Helvetica", fontsize=11];', '  edge [fontname="Helvetica", fontsize=9];']
     for name, node in graph.nodes.items():
         details = []
         for key, value in vars(node.props).items():
+            if value == _default(node.Props, key) or value in ("", None):
+                continue
             text = str(value)
-            details.append(f"{key}={text if len(text) < 28 else '…' + text[-26:]}")
+            details.append(f"{key}={text if len(text) < 24 else '…' + text[-22:]}")
         if node.lookahead():
             details.append(f"lookahead {node.lookahead()} frames")
         label = "\\n".join([f"{name} ({node.type_name})"] + details).replace('"', '\\"')
         color = "#e4f4e4" if node.is_source() else ("#fbeee4" if not node.outputs else "#eef3fb")
         lines.append(f'  "{name}" [label="{label}", fillcolor="{color}"];')
     for link in graph.links:
-        caps = graph.nodes[link.src].out_caps
-        label = caps.describe() if caps else ""
+        src = graph.nodes[link.src]
+        caps = src.out_caps
+        label = ""
+        if caps is not None:
+            size = f"{caps.width}x{caps.height}" if caps.width else ""
+            rate = f" @{float(caps.rate):g}" if caps.rate else ""
+            label = size + rate
+            if src.provides:
+                label += "\\n+ " + ", ".join(sorted(src.provides))
         if link.dst_pad != "sink":
-            label = f"{label}\\n→ {link.dst_pad}"
+            label += f"\\n→ {link.dst_pad}"
         lines.append(f'  "{link.src}" -> "{link.dst}" [label="{label}"];')
     lines.append("}")
     return "\n".join(lines) + "\n"
+
+
+def _default(props_cls: type, name: str) -> object:
+    import dataclasses
+
+    field = next(f for f in dataclasses.fields(props_cls) if f.name == name)
+    return None if field.default is dataclasses.MISSING else field.default
 
 
 def write_graph(graph: Graph, output: str | Path) -> Path:

@@ -215,7 +215,12 @@ class Pipeline:
                               {"declared_ms": self.declared_latency_ms, "parts": self.latency_parts,
                                "budget_ms": self.max_latency_ms}))
         try:
-            self._start_all()
+            try:
+                self._start_all()
+            except NodeError:
+                self._stop_all()
+                self.bus.dispatch()
+                raise
             for rt in self._runtimes.values():
                 target = self._run_source if rt.node.is_source() else self._run_filter
                 rt.thread = threading.Thread(target=target, args=(rt,), name=f"streamreen:{rt.node.name}", daemon=True)

@@ -50,11 +50,12 @@ def cases(tmp_path, db):
         "matcher": {"db": str(db), "report": str(tmp_path / "r.json")},
         "warper": {"db": str(db)},
         "blender": {},
+        "sourceview": {"db": str(db)},
     }
 
 
 FACE_INPUT = {"srcdb": "tracked", "features": "tracked", "clusterer": "featured", "matcher": "clustered",
-              "warper": "matched", "blender": "warped"}
+              "warper": "matched", "blender": "warped", "sourceview": "matched"}
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,9 @@ from .draw_node import DrawLandmarks
 from .match_nodes import Clusterer, Features, Matcher, SrcDb
 from .tracker_node import Tracker
 from .transfer_nodes import Blender, Warper
+from .view_node import SourceView
 
-NODES = (Tracker, DrawLandmarks, SrcDb, Features, Clusterer, Matcher, Warper, Blender)
+NODES = (Tracker, DrawLandmarks, SrcDb, Features, Clusterer, Matcher, Warper, Blender, SourceView)
 
 __all__ = ["NODES", "register"]
 

@@ -40,6 +40,7 @@ class WebcamProps:
     height: int = prop(480, min=16, max=8192, doc="requested height")
     fps: int = prop(30, min=1, max=240, doc="requested frames per second")
     backend: str = prop("auto", choices=("auto", "pyav", "opencv"), doc="capture library; auto tries PyAV then OpenCV")
+    frames: int = prop(0, min=0, doc="stop after this many frames (0: until the pipeline is stopped)")
 
 
 class Webcam(Node):
@@ -101,7 +102,7 @@ class Webcam(Node):
                 width, height = int(handle.get(cv2.CAP_PROP_FRAME_WIDTH)), int(handle.get(cv2.CAP_PROP_FRAME_HEIGHT))
         finally:
             self._close(backend, handle)
-        return Caps(width=width, height=height, rate=Fraction(self.props.fps), extra={"frames": None, "live": True})
+        return Caps(width=width, height=height, rate=Fraction(self.props.fps), extra={"frames": self.props.frames or None, "live": True})
 
     def start(self) -> None:
         self._backend, self._handle = self._open()
@@ -127,6 +128,8 @@ class Webcam(Node):
                 now = time.monotonic()
                 yield Frame(image, index, round((now - start) * 1000), TIME_BASE, now)
                 index += 1
+                if self.props.frames and index >= self.props.frames:
+                    return
         except (av.error.FFmpegError, OSError) as exc:
             self.post("warning", f"camera '{self._device()}' stopped delivering frames ({exc}); ending the stream")
             return

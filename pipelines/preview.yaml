@@ -1,0 +1,29 @@
+# preview.yaml: target | selected source frame | result, side by side, to a file or to UDP.
+#
+#   streamreen run pipelines/preview.yaml source=USER.mp4 target=ACTOR.mp4 output=PREVIEW.mp4
+#   (for live viewing, replace the encoder by `udpsink port=5000` and watch udp://127.0.0.1:5000)
+description: Reenact and show the target, the selected source frame and the result side by side.
+params:
+  source: {help: "the user's source video"}
+  target: {help: the actor's target video}
+  output: {help: the side-by-side video to write}
+  window: {default: 0, help: "clustering window in frames; 0 = offline"}
+nodes:
+  tgt: {type: decoder, location: "${target}"}
+  track: {type: tracker}
+  feat: {type: features, source: "${source}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, source: "${source}"}
+  warp: {type: warper, source: "${source}"}
+  split: {type: tee}
+  actor: {type: identity}
+  chosen: {type: sourceview, source: "${source}"}
+  blend: {type: blender}
+  side: {type: sidebyside}
+  enc: {type: encoder, location: "${output}", audio: false}
+links:
+  - tgt -> track -> feat -> cluster -> match -> warp -> split
+  - split -> actor -> side.sink_0
+  - split -> chosen -> side.sink_1
+  - split -> blend -> side.sink_2
+  - side -> enc

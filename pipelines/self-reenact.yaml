@@ -1,0 +1,23 @@
+# self-reenact.yaml: a clip reenacted with itself as the source: the paper's validation case.
+#
+#   streamreen run pipelines/self-reenact.yaml video=CLIP.mp4 output=OUT.mp4 report=REPORT.json
+#   streamreen eval --source CLIP.mp4 --target CLIP.mp4 --output OUT.mp4 --report REPORT.json
+#
+# A mismatch is a cluster whose selected source frame lies outside the cluster.
+description: Reenact a video with itself as the source (validation); writes the matcher's report.
+params:
+  video: {help: the clip, both source and target}
+  output: {help: the reenacted video to write}
+  report: {help: the JSON report of clusters and selections}
+  window: {default: 0, help: "clustering window in frames; 0 = offline"}
+nodes:
+  tgt: {type: decoder, location: "${video}"}
+  track: {type: tracker}
+  feat: {type: features, source: "${video}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, source: "${video}", report: "${report}"}
+  warp: {type: warper, source: "${video}"}
+  blend: {type: blender}
+  enc: {type: encoder, location: "${output}"}
+links:
+  - tgt -> track -> feat -> cluster -> match -> warp -> blend -> enc

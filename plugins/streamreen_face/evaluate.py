@@ -1,0 +1,154 @@
+"""Quality figures of a reenactment, measured on the videos themselves.
+
+All use dlib's HOG detector and 68-point predictor (through the ``tracker`` node, without
+flow correction, so the figures see what is in the pictures) and, for identity, the
+face-recognition ResNet that ``face-recognition-models`` ships.
+
+identity_transfer  1 - d(R, S) / d(T, S), d the distance between the mean face embeddings
+expr_corr          mean Pearson correlation, target vs output, of mouth opening and width,
+                   eye openings and brow height (each over the inter-ocular distance)
+jitter_ratio       landmark jitter of the output over that of the target
+flicker_ratio      mean absolute frame-to-frame change inside the inner face, output over target
+outside_psnr       PSNR of output against target outside the target's dilated face hull
+face_rate          share of target frames with a face where the output has one too
+mismatch           (self-reenactment report) clusters whose source frame lies outside them
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import av
+import cv2
+import numpy as np
+
+from .layout import expression_measures, inter_ocular, jitter
+
+EMBED_FRAMES = 40
+
+
+def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
+    """Every ``every``-th frame of a video as (H, W, 3) uint8 RGB."""
+    with av.open(str(path)) as c:
+        return [f.to_ndarray(format="rgb24") for i, f in enumerate(c.decode(video=0)) if i % every == 0]
+
+
+def track(frames: list[np.ndarray]) -> list[np.ndarray | None]:
+    """dlib landmarks (68, 2) per frame (None without a face), no flow correction."""
+    from streamreen import Frame
+    from streamreen.testing import run_node
+
+    from .tracker_node import Tracker
+
+    out = run_node(Tracker, [Frame(im, i, i) for i, im in enumerate(frames)], {"correct": False})
+    return [f.meta["landmarks"] for f in out]
+
+
+class Embedder:
+    """dlib's face-recognition ResNet: 128-D embeddings of faces."""
+
+    def __init__(self) -> None:
+        import dlib
+        import face_recognition_models as models
+
+        self._dlib = dlib
+        self._net = dlib.face_recognition_model_v1(models.face_recognition_model_location())
+        self._predictor = dlib.shape_predictor(models.pose_predictor_model_location())
+
+    def mean(self, frames: list[np.ndarray], landmarks: list[np.ndarray | None]) -> np.ndarray | None:
+        """Mean embedding over the frames with a face (None when there is none)."""
+        vectors = []
+        step = max(1, len(frames) // EMBED_FRAMES)
+        for im, lm in list(zip(frames, landmarks))[::step]:
+            if lm is None:
+                continue
+            x0, y0 = lm.min(0)
+            x1, y1 = lm.max(0)
+            shape = self._predictor(im, self._dlib.rectangle(int(x0), int(y0), int(x1), int(y1)))
+            vectors.append(np.array(self._net.compute_face_descriptor(im, shape)))
+        return np.mean(vectors, 0) if vectors else None
+
+
+def hull(points: np.ndarray, shape: tuple[int, int], grow: float = 0.0) -> np.ndarray:
+    """(H, W) bool: the convex hull of points, dilated by ``grow`` inter-ocular distances."""
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(mask, cv2.convexHull(np.round(points).astype(np.int32)), 1)
+    if grow:
+        r = max(1, int(grow * float(inter_ocular(points))))
+        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    return mask > 0
+
+
+def expression_correlation(target_lm, output_lm) -> float:
+    both = [(t, o) for t, o in zip(target_lm, output_lm) if t is not None and o is not None]
+    if len(both) < 3:
+        return float("nan")
+    mt = expression_measures(np.array([t for t, _ in both]))
+    mo = expression_measures(np.array([o for _, o in both]))
+    values = []
+    for key in mt:
+        if np.std(mt[key]) > 1e-9 and np.std(mo[key]) > 1e-9:
+            values.append(float(np.corrcoef(mt[key], mo[key])[0, 1]))
+    return float(np.mean(values)) if values else float("nan")
+
+
+def track_jitter(lms) -> float:
+    track_ = np.array([lm if lm is not None else np.full((68, 2), np.nan) for lm in lms])
+    return jitter(track_) if len(track_) >= 3 else float("nan")
+
+
+def flicker(frames, lms_for_mask) -> float:
+    diffs = []
+    for a, b, lm in zip(frames, frames[1:], lms_for_mask[1:]):
+        if lm is None:
+            continue
+        inner = hull(lm[17:68], a.shape[:2])
+        diffs.append(np.abs(b[inner].astype(np.int16) - a[inner]).mean())
+    return float(np.mean(diffs)) if diffs else float("nan")
+
+
+def outside_psnr(target, output, target_lm) -> float:
+    errors = []
+    for t, o, lm in zip(target, output, target_lm):
+        outside = ~hull(lm, t.shape[:2], grow=0.3) if lm is not None else np.ones(t.shape[:2], bool)
+        errors.append(np.mean((t[outside].astype(np.float64) - o[outside]) ** 2))
+    mse = float(np.mean(errors))
+    return float("inf") if mse == 0 else float(10 * np.log10(255.0**2 / mse))
+
+
+def mismatch_rate(report: dict[str, Any]) -> float:
+    clusters = report.get("clusters", [])
+    if not clusters:
+        return float("nan")
+    return sum(not c["start"] <= c["source_frame"] <= c["end"] for c in clusters) / len(clusters)
+
+
+def evaluate(source: str | Path, target: str | Path, output: str | Path, report: str | Path | None = None) -> dict[str, Any]:
+    """Every figure of the module doc as a dict (NaN where it cannot be measured)."""
+    t_frames, o_frames = decode(target), decode(output)
+    n = min(len(t_frames), len(o_frames))
+    t_frames, o_frames = t_frames[:n], o_frames[:n]
+    t_lm, o_lm = track(t_frames), track(o_frames)
+    s_frames = decode(source)
+    s_frames = s_frames[:: max(1, len(s_frames) // EMBED_FRAMES)]
+    s_lm = track(s_frames)
+    embed = Embedder()
+    es, et, eo = embed.mean(s_frames, s_lm), embed.mean(t_frames, t_lm), embed.mean(o_frames, o_lm)
+    identity = float("nan")
+    if es is not None and et is not None and eo is not None and np.linalg.norm(et - es) > 1e-9:
+        identity = 1 - float(np.linalg.norm(eo - es) / np.linalg.norm(et - es))
+    with_face = [i for i, lm in enumerate(t_lm) if lm is not None]
+    figures: dict[str, Any] = {
+        "identity_transfer": identity,
+        "expr_corr": expression_correlation(t_lm, o_lm),
+        "jitter_ratio": track_jitter(o_lm) / track_jitter(t_lm),
+        "flicker_ratio": flicker(o_frames, t_lm) / flicker(t_frames, t_lm),
+        "outside_psnr": outside_psnr(t_frames, o_frames, t_lm),
+        "face_rate": (sum(o_lm[i] is not None for i in with_face) / len(with_face)) if with_face else float("nan"),
+        "frames": n,
+    }
+    if report:
+        figures["mismatch"] = mismatch_rate(json.loads(Path(report).read_text()))
+    return figures

@@ -1,0 +1,58 @@
+"""The eval figures on videos with known answers, and the eval command's errors."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr
+
+from .synthetic import moving_clip, write_video
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("eval")
+    frames, _ = moving_clip(12, dx=1.0, dy=0.4, angle=0.3, scale=0.003)
+    return write_video(folder / "clip.mp4", [f.image for f in frames])
+
+
+def test_a_video_against_itself(clip):
+    figures = evaluate(clip, clip, clip)
+    assert figures["expr_corr"] == pytest.approx(1.0)
+    assert figures["jitter_ratio"] == pytest.approx(1.0)
+    assert figures["flicker_ratio"] == pytest.approx(1.0)
+    assert math.isinf(figures["outside_psnr"])
+    assert figures["face_rate"] == 1.0 and figures["frames"] == 12
+    assert math.isnan(figures["identity_transfer"])  # d(T, S) = 0: undefined, not a number made up
+
+
+def test_outside_psnr_ignores_the_face_only():
+    rng = np.random.default_rng(0)
+    t = [rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)]
+    o = [t[0].copy()]
+    lm = np.array([[20 + 24 * np.cos(a), 32 + 24 * np.sin(a)] for a in np.linspace(0, 2 * np.pi, 68)], np.float32)
+    lm[36:42] = [28, 30]
+    lm[42:48] = [36, 30]
+    o[0][30:34, 30:34] = 0  # inside the face: not counted
+    assert math.isinf(outside_psnr(t, o, [lm]))
+    o[0][0:4, 60:64] = 0  # outside: counted
+    assert outside_psnr(t, o, [lm]) < 40
+
+
+def test_mismatch_rate_and_expression_correlation():
+    report = {"clusters": [{"start": 0, "end": 3, "source_frame": 2}, {"start": 4, "end": 6, "source_frame": 1}]}
+    assert mismatch_rate(report) == 0.5
+    assert math.isnan(expression_correlation([None] * 5, [None] * 5))
+
+
+def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
+    r = run_cli("eval", "--source", str(clip), "--target", str(tmp_path / "none.mp4"), "--output", str(clip))
+    assert r.returncode == 2 and "file not found" in r.stderr
+    out = tmp_path / "f.json"
+    r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--json", str(out), "--sheet", str(tmp_path / "s.png"))
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text())["face_rate"] == 1.0 and (tmp_path / "s.png").stat().st_size > 1000
+    assert "expr_corr" in r.stdout

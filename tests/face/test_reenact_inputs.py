@@ -1,0 +1,110 @@
+"""Reenactment on awkward inputs: no face, faceless stretches, cuts, two people, a face at
+the border, a portrait-format target, a very short source, audio or none."""
+
+import cv2
+import numpy as np
+import pytest
+
+from conftest import ROOT, probe, run_cli
+from streamreen import NodeError, Pipeline, load_pipeline
+from streamreen.testing import run_graph
+from streamreen_face import database
+
+from .synthetic import moving_clip, portrait, write_video
+from conftest import make_clip
+
+REENACT = ROOT / "pipelines" / "reenact.yaml"
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("STREAMREEN_CACHE", str(tmp_path / "cache"))
+    database._cache.clear()
+
+
+@pytest.fixture
+def source(tmp_path):
+    frames, _ = moving_clip(20, dx=0.6, dy=0.3, angle=0.3, scale=0.002)
+    return write_video(tmp_path / "source.mp4", [f.image for f in frames])
+
+
+def reenact_frames(source, target):
+    """The blended frames (before encoding) of the reenactment of ``target``."""
+    line = (f"decoder location={target} ! tracker ! features source={source} ! clusterer ! matcher source={source} "
+            f"! warper source={source} ! blender ! listsink")
+    return run_graph(line)["out"]
+
+
+def decoded(path):
+    return run_graph(f"decoder location={path} ! listsink")["out"]
+
+
+def test_source_without_a_face_is_a_clear_error(tmp_path):
+    rng = np.random.default_rng(0)
+    noface = write_video(tmp_path / "noface.mp4", [rng.integers(0, 256, (240, 320, 3), dtype=np.uint8) for _ in range(10)])
+    target = write_video(tmp_path / "t.mp4", [f.image for f in moving_clip(6)[0]])
+    r = run_cli("run", str(REENACT), f"source={noface}", f"target={target}", f"output={tmp_path}/o.mp4",
+                env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
+    assert r.returncode == 1 and "no usable face frame in the source video" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o.mp4").exists()
+
+
+def test_faceless_stretches_pass_through_unchanged(source, tmp_path):
+    faces = [f.image for f in moving_clip(20)[0]]
+    blank = np.full_like(faces[0], 90)
+    target = write_video(tmp_path / "t.mp4", faces[:8] + [blank] * 10 + faces[8:16])
+    out, original = reenact_frames(source, target), decoded(target)
+    assert len(out) == 26
+    for i in range(8, 18):
+        assert np.array_equal(out[i].image, original[i].image)
+    assert any(not np.array_equal(out[i].image, original[i].image) for i in range(8))
+
+
+def test_scene_cut_two_people_and_a_face_at_the_border(source, tmp_path):
+    face = portrait()
+    flipped = cv2.flip(face, 1)
+    two = face.copy()
+    small = cv2.resize(face[40:240, 120:320], (120, 120))  # a second, smaller person
+    two[380:500, 380:500] = small
+    border = np.roll(face, -150, axis=1)  # the face touches the left edge
+    target = write_video(tmp_path / "t.mp4", [face] * 5 + [flipped] * 5 + [two] * 5 + [border] * 5)
+    out = reenact_frames(source, target)
+    assert len(out) == 20
+    assert sum(f.meta.get("transfer") is not None for f in out) >= 10
+
+
+def test_portrait_format_target(source, tmp_path):
+    canvas = np.full((1920, 1080, 3), 40, np.uint8)
+    canvas[700:1212, 284:796] = portrait()
+    target = write_video(tmp_path / "tall.mp4", [canvas] * 8)
+    out = tmp_path / "o.mp4"
+    Pipeline(load_pipeline(REENACT, {"source": str(source), "target": str(target), "output": str(out)})).run()
+    assert probe(out)["video"] == 8
+
+
+@pytest.mark.parametrize("audio", [False, True])
+def test_short_source_and_audio_kept_or_absent(tmp_path, audio):
+    short = write_video(tmp_path / "short.mp4", [f.image for f in moving_clip(12)[0]])  # under half a second
+    base = make_clip(tmp_path / "base.mp4", frames=10, width=512, height=512, audio=audio)
+    frames = [f.image for f in moving_clip(10)[0]]
+    target = tmp_path / "t.mp4"
+    if audio:  # the portrait frames with the base clip's audio track
+        import av
+
+        video = write_video(tmp_path / "v.mp4", frames)
+        with av.open(str(video)) as v, av.open(str(base)) as a, av.open(str(target), "w") as out:
+            vs, as_ = out.add_stream_from_template(v.streams.video[0]), out.add_stream_from_template(a.streams.audio[0])
+            for packet in v.demux(v.streams.video[0]):
+                if packet.dts is not None:
+                    packet.stream = vs
+                    out.mux(packet)
+            for packet in a.demux(a.streams.audio[0]):
+                if packet.dts is not None:
+                    packet.stream = as_
+                    out.mux(packet)
+    else:
+        write_video(target, frames)
+    out = tmp_path / "o.mp4"
+    Pipeline(load_pipeline(REENACT, {"source": str(short), "target": str(target), "output": str(out)})).run()
+    counts = probe(out)
+    assert counts["video"] == 10 and (counts.get("audio", 0) > 0) == audio
