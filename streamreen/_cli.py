@@ -10,7 +10,6 @@ import importlib.metadata
 import json
 import os
 import logging
-import re
 import signal
 import sys
 from collections.abc import Sequence
@@ -18,7 +17,7 @@ from pathlib import Path
 
 from ._dot import write_graph
 from ._errors import NodeError, PipelineError, PluginError, StreamreenError
-from ._graph import Graph
+from ._graph import Graph, parse_latency
 from ._load import launch_pipeline, load_pipeline
 from ._progress import Console
 from ._props import prop_infos
@@ -30,11 +29,10 @@ COMMAND_GROUP = "streamreen.commands"
 
 
 def _latency(text: str) -> float:
-    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(ms|s)?\s*", text)
-    if not m:
-        raise argparse.ArgumentTypeError(f"expected milliseconds like 500 or 500ms or 0.5s, found {text!r}")
-    value = float(m.group(1))
-    return value * 1000.0 if m.group(2) == "s" else value
+    try:
+        return parse_latency(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -112,7 +110,8 @@ def _params(items: Sequence[str]) -> dict[str, str]:
 
 def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
     """Run a validated graph the way the CLI does: console, signals, stats, exit code."""
-    pipeline = Pipeline(graph, max_latency_ms=args.max_latency, queue_size=args.queue_size)
+    budget = args.max_latency if args.max_latency is not None else graph.max_latency_ms
+    pipeline = Pipeline(graph, max_latency_ms=budget, queue_size=args.queue_size)
     console = Console(_verbosity(args))
     pipeline.bus.subscribe(console)
     signals = {"count": 0}

@@ -39,6 +39,8 @@ class Graph:
     links: list[Link]
     file: str | None = None
     description: str = ""
+    max_latency_ms: float | None = None
+    """The pipeline file's own latency budget, if it sets one."""
 
     def inputs_of(self, name: str) -> list[Link]:
         """Links into ``name``."""
@@ -174,7 +176,26 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
             failed.add(name)
     if problems:
         raise PipelineError(problems)
-    return Graph({n: nodes[n] for n in order}, links, file, spec.description)
+    budget = None
+    if spec.max_latency is not None:
+        value, line = spec.max_latency
+        try:
+            budget = parse_latency(value)
+        except ValueError as exc:
+            raise PipelineError(Problem(f"max_latency: {exc}", file, line)) from None
+    return Graph({n: nodes[n] for n in order}, links, file, spec.description, budget)
+
+
+def parse_latency(value: object) -> float:
+    """Milliseconds from 500, "500", "500ms" or "0.5s"; ValueError otherwise."""
+    import re
+
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(ms|s)?\s*", str(value))
+    if not m:
+        raise ValueError(f"expected milliseconds like 500, 500ms or 0.5s, found {value!r}")
+    return float(m.group(1)) * (1000.0 if m.group(2) == "s" else 1.0)
 
 
 def _template(node: Node, pad: str) -> Caps:

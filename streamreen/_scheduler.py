@@ -124,10 +124,14 @@ class Pipeline:
     max_latency_ms : live budget from capture to output. Defaults to 500 ms for live
         pipelines; a live pipeline whose declared lookahead exceeds it is refused here.
     queue_size : frames per link queue (default 4 in file mode, 2 in live mode).
+    single_thread : run every node in the calling thread, frame by frame in topological order
+        (for measuring what the threads buy, and for debugging); no queues, so nothing drops.
     """
 
-    def __init__(self, graph: Graph, *, max_latency_ms: float | None = None, queue_size: int | None = None):
+    def __init__(self, graph: Graph, *, max_latency_ms: float | None = None, queue_size: int | None = None,
+                 single_thread: bool = False):
         self.graph = graph
+        self.single_thread = single_thread
         self.bus = Bus()
         self.live = graph.live
         self.declared_latency_ms, self.latency_parts = graph.lookahead_ms()
@@ -221,12 +225,16 @@ class Pipeline:
                 self._stop_all()
                 self.bus.dispatch()
                 raise
+            if self.single_thread:
+                self._run_inline()
             for rt in self._runtimes.values():
+                if self.single_thread:
+                    break
                 target = self._run_source if rt.node.is_source() else self._run_filter
                 rt.thread = threading.Thread(target=target, args=(rt,), name=f"streamreen:{rt.node.name}", daemon=True)
                 rt.thread.start()
             next_progress = time.monotonic() + progress_interval
-            while any(rt.thread.is_alive() for rt in self._runtimes.values() if rt.thread):
+            while any(rt.thread.is_alive() for rt in self._runtimes.values() if rt.thread is not None):
                 self.bus.dispatch(timeout=0.05)
                 if self._error is not None and not self._aborted.is_set():
                     self.abort()
@@ -361,6 +369,62 @@ class Pipeline:
             pass
         except BaseException as exc:
             self._fail(rt, exc)
+
+    def _run_inline(self) -> None:
+        """Every node in this thread: each source frame is pushed depth-first through the
+        graph; at the end, nodes are flushed in topological order."""
+        def push(rt: _Runtime, out: Any) -> None:
+            if out is None:
+                return
+            for frame in (out,) if isinstance(out, Frame) else list(out):
+                rt.stats.frames_out += 1
+                for downstream, pad in rt.outputs:
+                    deliver(downstream, pad, frame)
+
+        def deliver(rt: _Runtime, pad: str, frame: Frame) -> None:
+            rt.stats.frames_in += 1
+            rt.current = frame.index
+            start = time.perf_counter()
+            try:
+                out = rt.node.process(frame, pad)
+                out = list(out) if out is not None and not isinstance(out, Frame) else out
+            except Exception as exc:
+                self._fail(rt, exc)
+                raise _Aborted from exc
+            rt.stats.times.append(time.perf_counter() - start)
+            if not rt.outputs:
+                origin = frame.capture_time if frame.capture_time is not None else frame.born
+                self._latencies.append(time.monotonic() - origin)
+            push(rt, out)
+
+        try:
+            for rt in self._runtimes.values():
+                if not rt.node.is_source():
+                    continue
+                try:
+                    for frame in rt.node.generate():
+                        if self._stopping.is_set():
+                            break
+                        rt.current = frame.index
+                        frame.born = frame.born or time.monotonic()
+                        push(rt, frame)
+                        self.bus.dispatch()
+                except _Aborted:
+                    raise
+                except Exception as exc:
+                    self._fail(rt, exc)
+                    raise _Aborted from exc
+            for rt in self._runtimes.values():
+                if not rt.node.is_source():
+                    rt.current = None
+                    try:
+                        out = rt.node.flush()
+                    except Exception as exc:
+                        self._fail(rt, exc)
+                        raise _Aborted from exc
+                    push(rt, out)
+        except _Aborted:
+            pass
 
     def _post_progress(self, t0: float) -> None:
         sinks = [rt for rt in self._runtimes.values() if not rt.outputs]

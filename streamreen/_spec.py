@@ -53,6 +53,8 @@ class PipelineSpec:
     params: dict[str, ParamSpec] = field(default_factory=dict)
     description: str = ""
     file: str | None = None
+    max_latency: Any = None
+    """The file's ``max_latency`` setting (ms, or text like "500ms"), after substitution."""
     problems: list[Problem] = field(default_factory=list)
     """Problems found while reading; validation adds its own and reports all together."""
     incomplete: set[str] = field(default_factory=set)

@@ -26,7 +26,7 @@ from ._errors import PipelineError, Problem
 from ._spec import LINK_POLICIES, LinkSpec, NodeSpec, ParamSpec, PipelineSpec
 from ._suggest import did_you_mean
 
-_TOP_KEYS = ("description", "params", "nodes", "links")
+_TOP_KEYS = ("description", "params", "nodes", "links", "max_latency")
 _PARAM_KEYS = ("help", "default")
 _REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
@@ -96,6 +96,8 @@ def parse_yaml(text: str, file: str = "<string>") -> PipelineSpec:
             sections[key] = value_node
     if "description" in sections:
         spec.description = str(r.value(sections["description"]) or "").strip()
+    if "max_latency" in sections:
+        spec.max_latency = (r.value(sections["max_latency"]), _line(sections["max_latency"]))
     if "params" in sections:
         _read_params(r, sections["params"], spec)
     if "nodes" not in sections:
@@ -202,6 +204,15 @@ def substitute(spec: PipelineSpec, values: dict[str, str]) -> PipelineSpec:
             problems.append(Problem(f"missing required parameter '{name}': {param.help}; pass {name}=VALUE", spec.file, param.line))
         else:
             resolved[name] = param.default
+    if spec.max_latency is not None:
+        value, line = spec.max_latency
+        if isinstance(value, str) and "${" in value:
+            whole = _REF.fullmatch(value)
+            if whole and whole.group(1) in resolved:
+                value = resolved[whole.group(1)]
+            elif whole:
+                problems.append(Problem(f"max_latency refers to unknown parameter '{value}'", spec.file, line))
+        spec.max_latency = (value, line)
     for node in spec.nodes:
         for key, (value, line) in list(node.props.items()):
             if not isinstance(value, str) or "${" not in value:

@@ -296,3 +296,18 @@ def test_stats_table_lists_every_node():
     for name in ("testsrc0", "identity0", "nullsink0", "end-to-end latency"):
         assert name in table
     assert report.nodes[1].frames_in == 10 and report.nodes[1].frames_out == 10
+
+
+def test_single_thread_mode_gives_the_same_result():
+    frames = make_frames(30, 16, 8)
+    line = "listsrc ! tee name=t ! queue ! sbs.sink_0  t. ! identity ! sbs.sink_1  sidebyside name=sbs ! listsink"
+    threaded = run_graph(line, {"src": frames})["out"]
+    inline = run_graph(line, {"src": frames}, single_thread=True)["out"]
+    assert [f.index for f in inline] == [f.index for f in threaded] == list(range(30))
+    assert all(np.array_equal(a.image, b.image) for a, b in zip(inline, threaded))
+    assert not [t for t in threading.enumerate() if t.name.startswith("streamreen:")]
+
+
+def test_single_thread_mode_reports_failures():
+    with pytest.raises(NodeError, match="identity0.*frame 4"):
+        run_graph("listsrc ! identity error_after=4 ! listsink", {"src": make_frames(10)}, single_thread=True)

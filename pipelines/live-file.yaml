@@ -1,0 +1,26 @@
+# live-file.yaml: live.yaml with a file played at its native rate instead of a camera.
+#
+#   streamreen run pipelines/live-file.yaml db=USER.srcdb input=CLIP.mp4 [loop=2] [max_latency=600ms] --stats
+#
+# Behaves like a camera: frames carry capture times, late frames are dropped and counted.
+description: Near-live reenactment of a file paced like a camera; records the result.
+max_latency: "${max_latency}"
+params:
+  db: {help: "the user's source database (.srcdb)"}
+  input: {help: the video played as if it were a camera}
+  loop: {default: 1, help: how many times to play it}
+  max_latency: {default: 500ms, help: "latency budget from capture to output"}
+  window: {default: 10, help: "clustering lookahead window in frames"}
+  wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
+  output: {default: live.mp4, help: the recording}
+nodes:
+  src: {type: decoder, location: "${input}", live: true, loop: "${loop}"}
+  track: {type: tracker, mode: causal}
+  feat: {type: features, db: "${db}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, db: "${db}"}
+  warp: {type: warper, db: "${db}", wait: "${wait}"}
+  blend: {type: blender}
+  rec: {type: encoder, location: "${output}"}
+links:
+  - src -> track -> feat -> cluster -> match -> warp -> blend -> rec

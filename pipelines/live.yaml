@@ -1,0 +1,34 @@
+# live.yaml: near-live reenactment of a camera (or a file played at its native rate).
+#
+#   streamreen run pipelines/camera-source-db.yaml db=USER.srcdb          (once: record the user)
+#   streamreen run pipelines/live.yaml db=USER.srcdb [max_latency=500ms] [device=/dev/video0]
+#   streamreen run pipelines/live.yaml db=USER.srcdb input=clip.mp4        (a file, paced like a camera)
+#   watch: ffplay udp://127.0.0.1:5000
+#
+# The load-time check refuses a budget the windows cannot fit: clusterer window (10 frames)
+# plus warper wait (4) at 30 fps is 467 ms of declared lookahead.
+description: Reenact a live camera with the user's face; stream the result over UDP and record it.
+max_latency: "${max_latency}"
+params:
+  db: {help: "the user's source database (.srcdb), from source-db.yaml or camera-source-db.yaml"}
+  device: {default: "", help: "camera device; empty for the system default"}
+  max_latency: {default: 500ms, help: "latency budget from capture to output"}
+  window: {default: 10, help: "clustering lookahead window in frames"}
+  wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
+  port: {default: 5000, help: UDP port on 127.0.0.1 for viewing}
+  output: {default: live.mp4, help: the recording}
+nodes:
+  cam: {type: webcam, device: "${device}"}
+  track: {type: tracker, mode: causal}
+  feat: {type: features, db: "${db}"}
+  cluster: {type: clusterer, window: "${window}"}
+  match: {type: matcher, db: "${db}"}
+  warp: {type: warper, db: "${db}", wait: "${wait}"}
+  blend: {type: blender}
+  split: {type: tee}
+  view: {type: udpsink, port: "${port}"}
+  rec: {type: encoder, location: "${output}"}
+links:
+  - cam -> track -> feat -> cluster -> match -> warp -> blend -> split
+  - split -> view
+  - split -> rec
