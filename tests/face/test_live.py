@@ -1,0 +1,45 @@
+"""Live pipelines: the load-time latency check, and a file played live end to end."""
+
+import pytest
+
+from conftest import ROOT, probe, run_cli
+from streamreen import Pipeline, PipelineError, load_pipeline
+from streamreen.testing import run_graph
+
+from .synthetic import moving_clip, write_video
+
+LIVE_FILE = ROOT / "pipelines" / "live-file.yaml"
+
+
+@pytest.fixture(scope="module")
+def clip_and_db(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("live")
+    video = write_video(folder / "clip.mp4", [f.image for f in moving_clip(30)[0]])
+    db = folder / "user.srcdb"
+    run_graph(f"decoder location={video} ! tracker ! srcdb location={db}")
+    return video, db
+
+
+def test_budget_that_cannot_fit_is_refused_naming_each_node(clip_and_db, tmp_path):
+    video, db = clip_and_db
+    r = run_cli("run", str(LIVE_FILE), f"db={db}", f"input={video}", f"output={tmp_path}/o.mp4", "max_latency=200ms")
+    assert r.returncode == 2
+    assert "does not fit the latency budget of 200 ms" in r.stderr
+    assert "cluster 333 ms" in r.stderr and "warp 167 ms" in r.stderr
+
+
+def test_bad_max_latency_setting(clip_and_db, tmp_path):
+    video, db = clip_and_db
+    with pytest.raises(PipelineError, match="max_latency: expected milliseconds"):
+        load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(tmp_path / "o.mp4"), "max_latency": "soon"})
+
+
+def test_file_played_live_end_to_end(clip_and_db, tmp_path):
+    video, db = clip_and_db
+    out = tmp_path / "o.mp4"
+    graph = load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(out), "max_latency": "1500ms"})
+    assert graph.max_latency_ms == 1500 and graph.live
+    report = Pipeline(graph, max_latency_ms=graph.max_latency_ms).run()
+    assert report.declared_latency_ms == pytest.approx(500.0)
+    assert probe(out)["video"] == 30 - report.dropped
+    assert report.latency_ms()[2] < 1500 + 200
