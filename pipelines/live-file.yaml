@@ -13,12 +13,13 @@ params:
   window: {default: 10, help: "clustering lookahead window in frames"}
   wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
   output: {default: live.mp4, help: the recording}
+  report: {default: "", help: "also write the clusters and selections as JSON here"}
 nodes:
   src: {type: decoder, location: "${input}", live: true, loop: "${loop}"}
   track: {type: tracker, mode: causal}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}"}
+  match: {type: matcher, db: "${db}", report: "${report}"}
   warp: {type: warper, db: "${db}", wait: "${wait}"}
   blend: {type: blender}
   rec: {type: encoder, location: "${output}"}

@@ -17,12 +17,13 @@ params:
   wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
   port: {default: 5000, help: UDP port on 127.0.0.1 for viewing}
   output: {default: live.mp4, help: the recording}
+  report: {default: "", help: "also write the clusters and selections as JSON here"}
 nodes:
   cam: {type: webcam, device: "${device}"}
   track: {type: tracker, mode: causal}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}"}
+  match: {type: matcher, db: "${db}", report: "${report}"}
   warp: {type: warper, db: "${db}", wait: "${wait}"}
   blend: {type: blender}
   split: {type: tee}

@@ -216,3 +216,12 @@ def test_real_footage_roundtrip_keeps_frames_and_audio(tmp_path):
     a, b = probe(src), probe(out)
     assert b["video"] == a["video"] == 225
     assert abs(b["audio"] - a["audio"]) <= 2
+
+
+def test_camera_that_stops_delivering_ends_the_stream_cleanly(clip, tmp_path):
+    pipeline = Pipeline(launch_pipeline(f"webcam device={clip} backend=opencv ! identity ! encoder location={tmp_path}/rec.mp4"))
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    report = pipeline.run()
+    assert any("ended the stream (unplugged?)" in w for w in warnings)
+    assert report.nodes[-1].frames_in == 30 and probe(tmp_path / "rec.mp4")["video"] == 30
