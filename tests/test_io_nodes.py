@@ -224,4 +224,6 @@ def test_camera_that_stops_delivering_ends_the_stream_cleanly(clip, tmp_path):
     pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
     report = pipeline.run()
     assert any("ended the stream (unplugged?)" in w for w in warnings)
-    assert report.nodes[-1].frames_in == 30 and probe(tmp_path / "rec.mp4")["video"] == 30
+    # a file read as a camera is not paced, so the live link drops what the chain cannot take
+    assert report.nodes[0].frames_out == 30 and report.nodes[-1].frames_in + report.dropped == 30
+    assert probe(tmp_path / "rec.mp4")["video"] == report.nodes[-1].frames_in
