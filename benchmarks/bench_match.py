@@ -18,10 +18,9 @@ import time
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from streamreen import Pipeline, load_pipeline
-from streamreen_face.clustering import WindowClusterer, temporal_clusters
+from streamreen_face.clustering import WindowClusterer
 from streamreen_face.database import open_database
 from streamreen_face.features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
 from streamreen_face.selection import select_frame

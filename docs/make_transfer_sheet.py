@@ -11,7 +11,6 @@ import argparse
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from streamreen.testing import run_graph
 from streamreen_face.database import open_database

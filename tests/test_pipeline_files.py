@@ -146,7 +146,7 @@ def test_bad_pads_and_link_keys(tmp_path):
 
 
 def test_incompatible_caps(tmp_path):
-    from streamreen import Caps, Node, Registry, default_registry
+    from streamreen import Caps, Node, default_registry
 
     class NeedsLandmarks(Node):
         """Needs metadata."""

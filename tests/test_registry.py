@@ -4,7 +4,7 @@ from dataclasses import dataclass
 import pytest
 
 import streamreen
-from streamreen import Caps, Frame, Node, PluginError, Registry, default_registry, prop
+from streamreen import Caps, Frame, Node, PluginError, Registry, default_registry
 from streamreen._props import prop_infos
 
 

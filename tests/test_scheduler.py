@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from streamreen import Caps, Frame, Node, NodeError, Pipeline, PipelineError, default_registry, launch_pipeline, prop
+from streamreen import Node, NodeError, Pipeline, PipelineError, default_registry, launch_pipeline, prop
 from streamreen._scheduler import Inbox, _Aborted
 from streamreen._frame import EOS
 from streamreen.testing import make_frames, run_graph

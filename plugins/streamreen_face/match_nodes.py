@@ -14,7 +14,8 @@ import numpy as np
 from streamreen import Caps, Frame, MediaError, Node, prop
 
 from .clustering import STOP_RULES, WindowClusterer
-from .database import FORMAT, VERSION, SourceDatabase, build_params, database_key, open_database, read_header
+from .database import FORMAT, VERSION, SourceDatabase, build_params, database_key
+from .db_node import DatabaseNode, DbProps
 from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
 from .layout import inter_ocular
 from .selection import Selection, select_frame
@@ -103,44 +104,11 @@ class SrcDb(Node):
 
 
 @dataclass
-class DbProps:
-    db: str = prop("", doc="the source database (.srcdb); empty: a cache file named after the source")
-    source: str = prop("", doc="the user's source video; the database is built from it when missing or stale")
-
-
-def check_db_props(props: Any) -> None:
-    """ValueError when neither a usable db nor a source is given (checked before frames)."""
-    if props.source:
-        if not Path(props.source).is_file():
-            raise ValueError(f"source video not found: {props.source}")
-        return
-    if not props.db:
-        raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
-    if not Path(props.db).is_file():
-        raise ValueError(f"source database not found: {props.db}; give source=VIDEO to build it")
-    try:
-        read_header(props.db)
-    except MediaError as exc:
-        raise ValueError(str(exc)) from None
-
-
-class _UsesDatabase(Node):
-    """A node that loads (or builds on demand) the source database in ``start``."""
-
-    def configure(self, caps: dict[str, Caps]) -> Caps | None:
-        check_db_props(self.props)
-        return super().configure(caps)
-
-    def start(self) -> None:
-        self.db = open_database(self.props.db, self.props.source, on_build=lambda text: self.post("info", text))
-
-
-@dataclass
 class FeaturesProps(DbProps):
     pass
 
 
-class Features(_UsesDatabase):
+class Features(DatabaseNode):
     """Align each tracked frame to the source's reference shape and compute its LBP descriptor.
 
     Adds ``lbp`` ((2625,) float32) and ``aligned_landmarks`` ((68, 2) float32, reference
@@ -240,7 +208,7 @@ class MatcherProps(DbProps):
     report: str = prop("", doc="write the clusters and selections as JSON to this file")
 
 
-class Matcher(_UsesDatabase):
+class Matcher(DatabaseNode):
     """Select one source frame per target cluster by appearance and motion (paper 5.2).
 
     Adds ``source_frame`` (the selected frame's index in the source video) and ``selection``

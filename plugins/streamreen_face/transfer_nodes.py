@@ -15,7 +15,7 @@ from streamreen import Caps, Frame, Node, prop
 
 from .colorspace import from_perceptual, to_perceptual
 from .masks import seam_mask, target_mask
-from .match_nodes import DbProps, _UsesDatabase
+from .db_node import DatabaseNode, DbProps
 from .poisson import poisson_blend
 from .shape_transfer import betas, smoothed_target, transfer_shape
 from .warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
@@ -32,7 +32,7 @@ class WarperProps(DbProps):
     wait: int = prop(30, min=1, doc="frames a frame may wait for the next cluster centre's selection; then the previous one serves alone")
 
 
-class Warper(_UsesDatabase):
+class Warper(DatabaseNode):
     """Transfer the selected source face onto each target frame (paper 6.1).
 
     The reenacted landmarks come from the closed-form shape transfer; the source textures of

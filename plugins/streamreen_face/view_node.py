@@ -10,7 +10,7 @@ import numpy as np
 
 from streamreen import Caps, Frame
 
-from .match_nodes import DbProps, _UsesDatabase
+from .db_node import DatabaseNode, DbProps
 
 
 @dataclass
@@ -18,7 +18,7 @@ class SourceViewProps(DbProps):
     pass
 
 
-class SourceView(_UsesDatabase):
+class SourceView(DatabaseNode):
     """Replace each frame's image by the source frame selected for it (for previews).
 
     Frames without a selection show a grey frame of the same size.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from streamreen import Caps, Frame, Node, prop
+from streamreen import Frame, Node, prop
 
 
 @dataclass

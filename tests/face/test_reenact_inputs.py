@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, probe, run_cli
-from streamreen import NodeError, Pipeline, load_pipeline
+from streamreen import Pipeline, load_pipeline
 from streamreen.testing import run_graph
 from streamreen_face import database
 

@@ -1,15 +1,13 @@
 """The tracker on synthetic clips with known answers, and the node's contract."""
 
-import json
-from fractions import Fraction
 
 import cv2
 import numpy as np
 import pytest
 
-from streamreen import Caps, Frame, PipelineError, launch_pipeline
+from streamreen import PipelineError, launch_pipeline
 from streamreen.testing import caps_of, run_node
-from streamreen_face.layout import expression_measures, inter_ocular, jitter
+from streamreen_face.layout import inter_ocular, jitter
 from streamreen_face.tracker_node import FACE_KEYS, Tracker
 from streamreen_face.tracking import fit_confidence
 

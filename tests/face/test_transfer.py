@@ -2,7 +2,6 @@
 
 import cv2
 import numpy as np
-import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 

@@ -1,0 +1,45 @@
+"""The base of nodes that read the source database: ``db=`` and ``source=`` properties,
+checked before any frame, and the database loaded (or built on demand) in ``start``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from streamreen import Caps, MediaError, Node, prop
+
+from .database import open_database, read_header
+
+
+@dataclass
+class DbProps:
+    db: str = prop("", doc="the source database (.srcdb); empty: a cache file named after the source")
+    source: str = prop("", doc="the user's source video; the database is built from it when missing or stale")
+
+
+def check_db_props(props: Any) -> None:
+    """ValueError when neither a usable db nor a source is given (checked before frames)."""
+    if props.source:
+        if not Path(props.source).is_file():
+            raise ValueError(f"source video not found: {props.source}")
+        return
+    if not props.db:
+        raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
+    if not Path(props.db).is_file():
+        raise ValueError(f"source database not found: {props.db}; give source=VIDEO to build it")
+    try:
+        read_header(props.db)
+    except MediaError as exc:
+        raise ValueError(str(exc)) from None
+
+
+class DatabaseNode(Node):
+    """A node that loads (or builds on demand) the source database in ``start``."""
+
+    def configure(self, caps: dict[str, Caps]) -> Caps | None:
+        check_db_props(self.props)
+        return super().configure(caps)
+
+    def start(self) -> None:
+        self.db = open_database(self.props.db, self.props.source, on_build=lambda text: self.post("info", text))
