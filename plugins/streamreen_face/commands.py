@@ -56,7 +56,10 @@ def evaluate_command(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     try:
         figures = evaluate(args.source, args.target, args.output, args.report)
-    except (av.error.FFmpegError, MediaError, OSError, ValueError) as exc:
+    except av.error.FFmpegError as exc:
+        print(f"error: cannot evaluate: {exc.filename or ''}: {exc.strerror or exc} (is it a video file?)", file=sys.stderr)
+        return EXIT_FAILURE
+    except (MediaError, OSError, ValueError) as exc:
         print(f"error: cannot evaluate: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     print_figures(figures)
@@ -159,15 +162,32 @@ def demo_performances(seconds: float, fps: int = 25) -> tuple[list[np.ndarray], 
 
 
 def demo(args: argparse.Namespace) -> int:
+    from streamreen import NodeError
+
+    folder = Path(args.output_dir)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        print(f"error: cannot write to {folder}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        return _demo(folder, args.seconds)
+    except NodeError as exc:
+        print(f"error: the demo failed: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+def _demo(folder: Path, seconds: float) -> int:
     from streamreen import Pipeline, launch_pipeline
 
     from .evaluate import evaluate
 
-    folder = Path(args.output_dir)
-    folder.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     print("making the performances (the astronaut portrait of scikit-image, animated by our warper)...", file=sys.stderr)
-    source_frames, target_frames = demo_performances(args.seconds)
+    source_frames, target_frames = demo_performances(seconds)
     source, target = folder / "source.mp4", folder / "target.mp4"
     write_video(source, source_frames, 25)
     write_video(target, target_frames, 25, tone=440.0)

@@ -56,3 +56,17 @@ def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
     assert r.returncode == 0, r.stderr
     assert json.loads(out.read_text())["face_rate"] == 1.0 and (tmp_path / "s.png").stat().st_size > 1000
     assert "expr_corr" in r.stdout
+
+
+def test_eval_on_a_file_that_is_not_a_video(clip, tmp_path):
+    bad = tmp_path / "notes.mp4"
+    bad.write_text("not a video")
+    r = run_cli("eval", "--source", str(clip), "--target", str(bad), "--output", str(clip))
+    assert r.returncode == 1 and "is it a video file?" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_demo_refuses_an_unwritable_folder(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = run_cli("demo", "--output-dir", str(blocker / "sub"))
+    assert r.returncode == 2 and "cannot write to" in r.stderr and "Traceback" not in r.stderr
