@@ -227,3 +227,32 @@ def test_camera_that_stops_delivering_ends_the_stream_cleanly(clip, tmp_path):
     # a file read as a camera is not paced, so the live link drops what the chain cannot take
     assert report.nodes[0].frames_out == 30 and report.nodes[-1].frames_in + report.dropped == 30
     assert probe(tmp_path / "rec.mp4")["video"] == report.nodes[-1].frames_in
+
+
+def test_audio_the_container_cannot_hold_is_dropped_with_a_warning(tmp_path):
+    import av
+
+    src = tmp_path / "pcm.mkv"
+    with av.open(str(src), "w") as out:  # 8-bit PCM audio: fine in Matroska, refused by MP4
+        v = out.add_stream("libx264", rate=30, options={"preset": "ultrafast"})
+        v.width, v.height, v.pix_fmt = 64, 48, "yuv420p"
+        a = out.add_stream("pcm_u8", rate=8000)
+        a.layout = "mono"
+        for i in range(10):
+            for p in v.encode(av.VideoFrame.from_ndarray(np.zeros((48, 64, 3), np.uint8), format="rgb24")):
+                out.mux(p)
+        for p in v.encode(None):
+            out.mux(p)
+        frame = av.AudioFrame.from_ndarray(np.full((1, 2666), 128, np.uint8), format="u8", layout="mono")
+        frame.sample_rate, frame.pts = 8000, 0
+        for p in a.encode(frame):
+            out.mux(p)
+        for p in a.encode(None):
+            out.mux(p)
+    pipeline = Pipeline(launch_pipeline(f"decoder location={src} ! encoder location={tmp_path}/o.mp4"))
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    pipeline.run()
+    counts = probe(tmp_path / "o.mp4")
+    assert counts["video"] == 10 and "audio" not in counts
+    assert any("cannot copy the audio" in w and "without audio" in w for w in warnings)

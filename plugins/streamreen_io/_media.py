@@ -94,6 +94,8 @@ class VideoWriter:
         self._time_base: Fraction | None = None
         self.frames = 0
         self.audio_packets = 0
+        self.audio_error: str | None = None
+        """Why the audio could not be copied through, when it could not."""
 
     def _open(self, width: int, height: int, time_base: Fraction) -> None:
         try:
@@ -109,6 +111,8 @@ class VideoWriter:
             self._open_audio()
 
     def _open_audio(self) -> None:
+        """Copy the audio stream through; when the container cannot hold it, go on without
+        audio and say why in ``audio_error``."""
         try:
             self._audio_in = av.open(self._audio_from)
             source = self._audio_in.streams.audio[0]
@@ -116,7 +120,8 @@ class VideoWriter:
             self._audio_packets = self._audio_in.demux(source)
         except (av.error.FFmpegError, OSError, IndexError, ValueError) as exc:
             self._close_audio()
-            raise media_error(f"cannot copy the audio of {self._audio_from}", exc) from exc
+            self._audio_out = None
+            self.audio_error = str(media_error(f"cannot copy the audio of {self._audio_from}", exc))
 
     def _close_audio(self) -> None:
         if self._audio_in is not None:

@@ -47,7 +47,10 @@ class Encoder(Node):
                                    preset=self.props.preset, audio_from=self._audio)
 
     def process(self, frame: Frame, pad: str) -> None:
+        first = self._writer.frames == 0
         self._writer.write(frame.image, frame.pts, frame.time_base)
+        if first and self._writer.audio_error:
+            self.post("warning", f"{self._writer.audio_error}; writing {self.props.location} without audio")
 
     def stop(self) -> None:
         try:
