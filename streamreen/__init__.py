@@ -7,6 +7,7 @@ entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
+from ._files import check_output_folder, part_path, write_atomic
 from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
 from ._frame import CHANNEL_ORDER, EOS, Frame
 from ._graph import Graph, Link
@@ -42,9 +43,12 @@ __all__ = [
     "Registry",
     "RunReport",
     "StreamreenError",
+    "check_output_folder",
     "default_registry",
     "launch_pipeline",
     "load_pipeline",
     "media_error",
+    "part_path",
     "prop",
+    "write_atomic",
 ]

@@ -8,15 +8,16 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
-import os
 import logging
 import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ._bus import Message
 from ._dot import write_graph
 from ._errors import NodeError, PipelineError, PluginError, StreamreenError
+from ._files import check_output_folder, write_atomic
 from ._graph import Graph, parse_latency
 from ._load import launch_pipeline, load_pipeline
 from ._progress import Console
@@ -156,21 +157,19 @@ def write_reports(graph: Graph, path: str) -> None:
     """Write the reports of the graph's nodes to ``path`` (atomically)."""
     reports = {name: r for name, node in graph.nodes.items() if (r := node.report()) is not None}
     data = next(iter(reports.values())) if len(reports) == 1 else reports
-    target = Path(path)
-    part = target.with_name(f".{target.name}.part")
-    part.write_text(json.dumps(data, indent=1, default=str))
-    os.replace(part, target)
+    write_atomic(path, json.dumps(data, indent=1, default=str))
 
 
 def _info(console: Console, text: str) -> None:
-    from ._bus import Message
-
     console(Message("info", text))
 
 
 def _check_report_folder(args: argparse.Namespace) -> None:
-    if args.report and not Path(args.report).resolve().parent.is_dir():
-        raise PipelineError(f"--report: folder does not exist: {Path(args.report).resolve().parent}")
+    if args.report:
+        try:
+            check_output_folder(args.report, "--report")
+        except ValueError as exc:
+            raise PipelineError(str(exc)) from None
 
 
 def list_pipelines(folder: str) -> int:

@@ -338,7 +338,6 @@ class Pipeline:
         node, inbox = rt.node, rt.inbox
         assert inbox is not None
         budget = self.max_latency_ms / 1000.0 if (self.live and self.max_latency_ms) else None
-        is_sink = not rt.outputs
         try:
             while True:
                 pad, item = inbox.get()
@@ -356,19 +355,23 @@ class Pipeline:
                     if time.monotonic() - item.capture_time > budget:
                         self._drop(rt, "late", item)
                         continue
-                start = time.perf_counter()
-                out = node.process(item, pad)
-                if out is not None and not isinstance(out, Frame):
-                    out = list(out)
-                rt.stats.times.append(time.perf_counter() - start)
-                self._emit(rt, out)
-                if is_sink:
-                    origin = item.capture_time if item.capture_time is not None else item.born
-                    self._latencies.append(time.monotonic() - origin)
+                self._emit(rt, self._process(rt, item, pad))
         except _Aborted:
             pass
         except BaseException as exc:
             self._fail(rt, exc)
+
+    def _process(self, rt: _Runtime, frame: Frame, pad: str) -> Any:
+        """One ``process`` call, timed; at a sink, the frame's end-to-end latency recorded."""
+        start = time.perf_counter()
+        out = rt.node.process(frame, pad)
+        if out is not None and not isinstance(out, Frame):
+            out = list(out)
+        rt.stats.times.append(time.perf_counter() - start)
+        if not rt.outputs:
+            origin = frame.capture_time if frame.capture_time is not None else frame.born
+            self._latencies.append(time.monotonic() - origin)
+        return out
 
     def _run_inline(self) -> None:
         """Every node in this thread: each source frame is pushed depth-first through the
@@ -384,17 +387,11 @@ class Pipeline:
         def deliver(rt: _Runtime, pad: str, frame: Frame) -> None:
             rt.stats.frames_in += 1
             rt.current = frame.index
-            start = time.perf_counter()
             try:
-                out = rt.node.process(frame, pad)
-                out = list(out) if out is not None and not isinstance(out, Frame) else out
+                out = self._process(rt, frame, pad)
             except Exception as exc:
                 self._fail(rt, exc)
                 raise _Aborted from exc
-            rt.stats.times.append(time.perf_counter() - start)
-            if not rt.outputs:
-                origin = frame.capture_time if frame.capture_time is not None else frame.born
-                self._latencies.append(time.monotonic() - origin)
             push(rt, out)
 
         try:

@@ -41,7 +41,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import MediaError
+from streamreen import MediaError, part_path
 
 from .layout import inter_ocular
 
@@ -113,8 +113,7 @@ class SourceDatabase:
 
     def save(self, path: str | Path) -> None:
         """Write atomically (temporary name, then rename)."""
-        path = Path(path)
-        part = path.with_name(f".{path.name}.part")
+        part = part_path(path)
         arrays = {name: getattr(self, name) for name in ("indices", "landmarks", "affines", "aligned", "features", "reference", "jpeg", "jpeg_offsets")}
         header = np.frombuffer(json.dumps(self.header).encode(), np.uint8)
         with open(part, "wb") as f:

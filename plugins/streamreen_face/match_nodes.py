@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from streamreen import Caps, Frame, MediaError, Node, prop
+from streamreen import Caps, Frame, MediaError, Node, check_output_folder, prop, write_atomic
 
 from .clustering import STOP_RULES, WindowClusterer
 from .database import FORMAT, VERSION, SourceDatabase, build_params, database_key
@@ -44,9 +43,7 @@ class SrcDb(Node):
     drop_late = False
 
     def configure(self, caps: dict[str, Caps]) -> None:
-        folder = Path(self.props.location).resolve().parent
-        if not folder.is_dir():
-            raise ValueError(f"output folder does not exist: {folder}")
+        check_output_folder(self.props.location)
         extra = caps["sink"].extra
         self._source = extra.get("source")
         self._tracker = extra.get("tracker", {})
@@ -225,9 +222,7 @@ class Matcher(DatabaseNode):
 
     def configure(self, caps: dict[str, Caps]) -> Caps:
         if self.props.report:
-            folder = Path(self.props.report).resolve().parent
-            if not folder.is_dir():
-                raise ValueError(f"report folder does not exist: {folder}")
+            check_output_folder(self.props.report, "report")
         return super().configure(caps)
 
     def start(self) -> None:
@@ -291,7 +286,4 @@ class Matcher(DatabaseNode):
 
     def stop(self) -> None:
         if self.props.report and hasattr(self, "clusters"):
-            path = Path(self.props.report)
-            part = path.with_name(f".{path.name}.part")
-            part.write_text(json.dumps(self.report(), indent=1))
-            os.replace(part, path)
+            write_atomic(self.props.report, json.dumps(self.report(), indent=1))

@@ -47,21 +47,6 @@ def output_format(location: str) -> str:
     return _FORMATS[suffix]
 
 
-def check_output_folder(location: str) -> None:
-    """ValueError when the folder of ``location`` does not exist or is not writable."""
-    folder = Path(location).resolve().parent
-    if not folder.is_dir():
-        raise ValueError(f"output folder does not exist: {folder}")
-    if not os.access(folder, os.W_OK):
-        raise ValueError(f"output folder is not writable: {folder}")
-
-
-def part_path(location: str) -> Path:
-    """The temporary name an output is written under until it is complete."""
-    path = Path(location)
-    return path.with_name(f".{path.name}.part")
-
-
 def even_size(image: np.ndarray) -> np.ndarray:
     """Pad an (H, W, 3) image by repeating its last row/column to even sides (H.264 4:2:0)."""
     h, w = image.shape[:2]

@@ -6,9 +6,9 @@ import os
 from dataclasses import dataclass
 from fractions import Fraction
 
-from streamreen import Caps, Frame, Node, prop
+from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop
 
-from ._media import PRESETS, VideoWriter, check_output_folder, output_format, part_path
+from ._media import PRESETS, VideoWriter, output_format
 
 
 @dataclass

@@ -11,16 +11,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import Caps, Frame, Node, prop
-
-from ._media import check_output_folder, part_path
-
-
-def write_atomic(path: str | Path, data: bytes) -> None:
-    """Write ``data`` under a temporary name, then rename it to ``path``."""
-    part = part_path(str(path))
-    part.write_bytes(data)
-    os.replace(part, path)
+from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, write_atomic
 
 
 @dataclass

@@ -1,0 +1,32 @@
+"""Output files that are never half-written: a temporary name beside the target, renamed
+when complete. Shared by every node and command that writes a file."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def part_path(location: str | os.PathLike[str]) -> Path:
+    """The temporary name an output is written under until it is complete (hidden, beside it)."""
+    path = Path(location)
+    return path.with_name(f".{path.name}.part")
+
+
+def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:
+    """Write ``data`` under :func:`part_path`, then rename it to ``location``."""
+    part = part_path(location)
+    if isinstance(data, str):
+        part.write_text(data, encoding="utf-8")
+    else:
+        part.write_bytes(data)
+    os.replace(part, location)
+
+
+def check_output_folder(location: str | os.PathLike[str], what: str = "output") -> None:
+    """ValueError when the folder ``location`` would be written into is missing or read-only."""
+    folder = Path(location).resolve().parent
+    if not folder.is_dir():
+        raise ValueError(f"{what} folder does not exist: {folder}")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{what} folder is not writable: {folder}")
