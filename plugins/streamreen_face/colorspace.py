@@ -7,6 +7,7 @@ pixels stay finite.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 B = np.array([[0.9465229, 0.2946927, -0.1313419], [-0.1179179, 0.9929960, 0.007371554], [0.09230461, -0.04645794, 0.9946464]])
@@ -33,36 +34,40 @@ def linear_to_srgb(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055).astype(np.float32)
 
 
-_LINEAR_LUT = srgb_to_linear(np.arange(256) / 255.0).astype(np.float64)
+_LINEAR_LUT = srgb_to_linear(np.arange(256) / 255.0)
+_FORWARD32 = _FORWARD.astype(np.float32)
+_A32 = A.astype(np.float32)
+_A_INV32 = A_INV.astype(np.float32)
+_BACKWARD32 = _BACKWARD.astype(np.float32)
 
 
 def to_perceptual(rgb: np.ndarray) -> np.ndarray:
     """(..., 3) RGB (uint8, or float in [0, 1]) to (..., 3) float32 F = A ln(B XYZ).
-    uint8 goes through a 256-entry table of the sRGB curve; floats are computed in float64."""
+    uint8 images (H, W, 3) go through OpenCV in float32 with a 256-entry table of the sRGB
+    curve; anything else is computed in float64 with numpy."""
     x = np.asarray(rgb)
-    if x.dtype == np.uint8:
-        c = _LINEAR_LUT[x].astype(np.float32)
-        bx = c @ _FORWARD.T.astype(np.float32)
-        np.maximum(bx, FLOOR, out=bx)
-        return np.log(bx) @ A.T.astype(np.float32)
+    if x.dtype == np.uint8 and x.ndim == 3:
+        bx = cv2.transform(cv2.LUT(x, _LINEAR_LUT), _FORWARD32)
+        return cv2.transform(cv2.log(np.maximum(bx, FLOOR, out=bx)), _A32)
     x = x.astype(np.float64)
     c = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
     bx = c @ _FORWARD.T
     return (np.log(np.maximum(bx, FLOOR)) @ A.T).astype(np.float32)
 
 
-def from_perceptual(f: np.ndarray, *, exact: bool = True) -> np.ndarray:
-    """(..., 3) F back to (..., 3) float32 sRGB in [0, 1] (clipped). ``exact`` computes in
-    float64; otherwise float32 with the sRGB curve from a 4096-entry table (within 1/1000,
-    a quarter of an 8-bit step), which is what the blender needs."""
-    if exact:
-        bx = np.exp(np.asarray(f, np.float64) @ A_INV.T)
-        c = np.clip(bx @ _BACKWARD.T, 0.0, 1.0)
-        return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055).astype(np.float32)
-    bx = np.exp(np.asarray(f, np.float32) @ A_INV.T.astype(np.float32))
-    c = bx @ _BACKWARD.T.astype(np.float32)
-    np.clip(c, 0.0, 1.0, out=c)
-    return _SRGB_LUT[(c * (len(_SRGB_LUT) - 1) + 0.5).astype(np.int32)]
+def from_perceptual(f: np.ndarray) -> np.ndarray:
+    """(..., 3) F back to (..., 3) float32 sRGB in [0, 1] (clipped), computed in float64."""
+    bx = np.exp(np.asarray(f, np.float64) @ A_INV.T)
+    c = np.clip(bx @ _BACKWARD.T, 0.0, 1.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055).astype(np.float32)
 
 
-_SRGB_LUT = linear_to_srgb(np.linspace(0.0, 1.0, 4096)).astype(np.float32)
+def perceptual_to_rgb8(f: np.ndarray) -> np.ndarray:
+    """(H, W, 3) F to (H, W, 3) uint8 sRGB: float32 through OpenCV, the sRGB curve from a
+    4096-entry table of linear values (within a quarter of an 8-bit step before rounding)."""
+    c = cv2.transform(cv2.exp(cv2.transform(np.ascontiguousarray(f, np.float32), _A_INV32)), _BACKWARD32)
+    index = np.clip(c * np.float32(len(_SRGB8) - 1) + np.float32(0.5), 0, len(_SRGB8) - 1).astype(np.int16)
+    return _SRGB8[index]
+
+
+_SRGB8 = np.round(linear_to_srgb(np.linspace(0.0, 1.0, 4096)) * 255).astype(np.uint8)

@@ -11,7 +11,8 @@ jitter_ratio       landmark jitter of the output over that of the target
 flicker_ratio      mean absolute frame-to-frame change inside the inner face, output over target
 outside_psnr       PSNR of output against target outside the target's dilated face hull
 face_rate          share of target frames with a face where the output has one too
-mismatch           (self-reenactment report) clusters whose source frame lies outside them
+mismatch           (self-reenactment, source and target the same file, with the matcher's
+                   report) clusters whose source frame lies outside them
 """
 
 from __future__ import annotations
@@ -149,6 +150,6 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         "face_rate": (sum(o_lm[i] is not None for i in with_face) / len(with_face)) if with_face else float("nan"),
         "frames": n,
     }
-    if report:
+    if report and Path(source).resolve() == Path(target).resolve():  # only self-reenactment has a right answer
         figures["mismatch"] = mismatch_rate(json.loads(Path(report).read_text()))
     return figures

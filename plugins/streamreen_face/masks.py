@@ -39,9 +39,15 @@ def seam_mask(points: np.ndarray, shape: tuple[int, int], *, erode: float = 0.12
     return eroded
 
 
-def target_mask(points: np.ndarray, shape: tuple[int, int], grow: float = 0.08) -> np.ndarray:
+def target_mask(points: np.ndarray, shape: tuple[int, int], grow: float = 0.08, pad: int = 0) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """The target actor's feature mask: the hull of landmarks 17-67 grown by ``grow``
-    inter-ocular distances. (H, W) uint8 in {0, 1}."""
-    mask = hull_mask(points[FEATURES], shape)
+    inter-ocular distances, over its bounding box grown by ``pad`` px and clipped to the
+    (H, W) image. Returns (mask (h, w) uint8 in {0, 1}, box (x0, y0, x1, y1))."""
     g = max(int(round(grow * float(inter_ocular(points)))), 1)
-    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1, 2 * g + 1)))
+    h, w = shape
+    lo = np.floor(points[FEATURES].min(0)).astype(int) - g - pad
+    hi = np.ceil(points[FEATURES].max(0)).astype(int) + g + pad + 1
+    x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
+    x1, y1 = max(min(int(hi[0]), w), x0), max(min(int(hi[1]), h), y0)
+    mask = hull_mask(points[FEATURES] - np.array([x0, y0], np.float32), (y1 - y0, x1 - x0))
+    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1, 2 * g + 1))), (x0, y0, x1, y1)

@@ -13,10 +13,10 @@ import numpy as np
 
 from streamreen import Caps, Frame, Node, prop
 
-from .colorspace import from_perceptual, to_perceptual
+from .colorspace import perceptual_to_rgb8, to_perceptual
 from .masks import seam_mask, target_mask
 from .db_node import DatabaseNode, DbProps
-from .poisson import poisson_blend
+from .poisson import blend_box, solve_box
 from .shape_transfer import betas, smoothed_target, transfer_shape
 from .warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
 
@@ -126,20 +126,16 @@ class Warper(DatabaseNode):
         shapes = [(self.db.landmarks[pos], b) for pos, b in chosen]
         reenacted = transfer_shape(target, shapes, p.w_nr)
         dst = with_ring(reenacted)
-        h, w = frame.image.shape[:2]
         # the seam never leaves the actor's feature mask: warp only there (and one pixel
         # around it, which the Poisson guidance reads)
-        actor = target_mask(landmarks, (h, w))
-        ys, xs = np.nonzero(actor)
-        if len(xs) == 0:
+        actor, clip = target_mask(landmarks, frame.image.shape[:2], pad=1)
+        if not actor.any():
             return frame
-        clip = (max(int(xs.min()) - 1, 0), max(int(ys.min()) - 1, 0), min(int(xs.max()) + 2, w), min(int(ys.max()) + 2, h))
-        actor = cv2.dilate(actor[clip[1] : clip[3], clip[0] : clip[2]], np.ones((3, 3), np.uint8)) > 0
-        raster = TriangleRaster(dst, self._triangles, (h, w), clip=clip)
-        if raster.ids.size == 0:
+        actor = cv2.dilate(actor, np.ones((3, 3), np.uint8)) > 0
+        raster = TriangleRaster(dst, self._triangles, frame.image.shape[:2], clip=clip, within=actor)
+        if not raster.inside.any():
             return frame
         x0, y0, x1, y1 = raster.box
-        raster.restrict(actor[y0 - clip[1] : y1 - clip[1], x0 - clip[0] : x1 - clip[0]])
         texture = np.zeros(raster.ids.shape + (3,), np.float32)
         for pos, b in chosen:
             src = with_ring(self.db.landmarks[pos])
@@ -183,25 +179,29 @@ class Blender(Node):
 def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0, color_space: str = "perceptual") -> np.ndarray:
     """The target ``image`` (H, W, 3) uint8 with the warped face of ``transfer`` blended in."""
     x0, y0, x1, y1 = transfer["box"]
-    target = image[y0:y1, x0:x1]
-    seam = transfer["seam"].astype(bool)
-    convert = to_perceptual if color_space == "perceptual" else (lambda x: x.astype(np.float32) / 255.0)
-    back = (lambda f: from_perceptual(f, exact=False)) if color_space == "perceptual" else (lambda f: np.clip(f, 0.0, 1.0))
-    # the seam's boundary meets the target (its guidance outside the seam is the target's
-    # own), so a small box around the seam is enough: the feathered band outside it mixes
-    # target with target
-    margin = 2
-    ys, xs = np.nonzero(seam)
-    by0, by1 = max(int(ys.min()) - margin, 0), min(int(ys.max()) + margin + 1, seam.shape[0])
-    bx0, bx1 = max(int(xs.min()) - margin, 0), min(int(xs.max()) + margin + 1, seam.shape[1])
+    # the Poisson result differs from the target only where the seam's guidance reaches, in
+    # the seam's box; the feathered alpha is zero outside the seam, so outside that box the
+    # target passes through untouched. The box may reach past the transfer's (to a length
+    # the sine transform is fast on): the source is zero there, where no guidance reads it.
+    sx, sy, sw, sh = cv2.boundingRect(transfer["seam"].astype(np.uint8, copy=False))
+    by0, by1, bx0, bx1 = blend_box((sx + x0, sy + y0, sw, sh), image.shape[:2], margin=2)
     region = (slice(by0, by1), slice(bx0, bx1))
-    solved, _ = poisson_blend(convert(transfer["image"][region]), convert(target[region]), seam[region], margin=margin)
-    blended = target.astype(np.float32) / 255.0
-    blended[region] = back(solved)
+    inner = (slice(max(by0, y0) - by0, min(by1, y1) - by0), slice(max(bx0, x0) - bx0, min(bx1, x1) - bx0))
+    within = (slice(max(by0, y0) - y0, min(by1, y1) - y0), slice(max(bx0, x0) - x0, min(bx1, x1) - x0))
+    source = np.zeros((by1 - by0, bx1 - bx0, 3), np.uint8)
+    source[inner] = transfer["image"][within]
+    seam = np.zeros(source.shape[:2], bool)
+    seam[inner] = transfer["seam"][within] > 0
+    target = image[region]
+    if color_space == "perceptual":
+        solved = perceptual_to_rgb8(solve_box(to_perceptual(source), to_perceptual(target), seam))
+    else:
+        solved = np.clip(solve_box(source, target, seam) + 0.5, 0, 255).astype(np.uint8)
     alpha = seam.astype(np.float32)
-    if feather > 0:
-        alpha = cv2.GaussianBlur(alpha, (0, 0), feather)
-    mixed = alpha[..., None] * blended + (1 - alpha[..., None]) * (target.astype(np.float32) / 255.0)
+    if feather > 0:  # a separable Gaussian cut at 3 sigma (OpenCV's GaussianBlur takes 4)
+        kernel = cv2.getGaussianKernel(2 * int(np.ceil(3 * feather)) + 1, feather, cv2.CV_32F)
+        alpha = cv2.sepFilter2D(alpha, -1, kernel, kernel, borderType=cv2.BORDER_CONSTANT)
+    mixed = cv2.blendLinear(solved, target, alpha, 1 - alpha)
     result = image.copy()
-    result[y0:y1, x0:x1] = np.clip(mixed * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    result[region] = mixed
     return result

@@ -61,8 +61,9 @@ class TriangleRaster:
     """Which triangle covers each pixel of a destination shape's bounding box."""
 
     def __init__(self, dst: np.ndarray, triangles: np.ndarray, shape: tuple[int, int],
-                 clip: tuple[int, int, int, int] | None = None):
-        """``clip`` (x0, y0, x1, y1) limits the box."""
+                 clip: tuple[int, int, int, int] | None = None, within: np.ndarray | None = None):
+        """``clip`` (x0, y0, x1, y1) limits the box; ``within``, a bool mask over the clip
+        box, limits the mapped pixels further."""
         h, w = shape
         lo = np.floor(dst.min(0)).astype(int)
         hi = np.ceil(dst.max(0)).astype(int) + 1
@@ -72,22 +73,18 @@ class TriangleRaster:
             self.x0, self.y0 = max(self.x0, clip[0]), max(self.y0, clip[1])
             self.x1, self.y1 = min(self.x1, clip[2]), min(self.y1, clip[3])
         self.ids = np.full((max(self.y1 - self.y0, 0), max(self.x1 - self.x0, 0)), -1, np.int32)
-        offset = np.array([self.x0, self.y0], np.float32)
+        corners = np.round((dst - np.array([self.x0, self.y0], np.float32)) * 16).astype(np.int32)
         for k, tri in enumerate(triangles):
-            cv2.fillConvexPoly(self.ids, np.round((dst[tri] - offset) * 16).astype(np.int32), int(k), cv2.LINE_8, 4)
+            cv2.fillConvexPoly(self.ids, corners[tri], k, cv2.LINE_8, 4)
         self.inside = self.ids >= 0
-        ys, xs = np.nonzero(self.inside)
-        self._xs = (xs + self.x0).astype(np.float32)
-        self._ys = (ys + self.y0).astype(np.float32)
-        self._tri = self.ids[ys, xs]
-
-    def restrict(self, only: np.ndarray) -> None:
-        """Map only the pixels where ``only`` (box-sized bool) is true."""
-        self.inside &= only
-        ys, xs = np.nonzero(self.inside)
-        self._xs = (xs + self.x0).astype(np.float32)
-        self._ys = (ys + self.y0).astype(np.float32)
-        self._tri = self.ids[ys, xs]
+        if within is not None and self.ids.size:
+            cx, cy = (0, 0) if clip is None else clip[:2]
+            self.inside &= within[self.y0 - cy : self.y1 - cy, self.x0 - cx : self.x1 - cx]
+        self.ids[~self.inside] = len(triangles)  # a last, sentinel transform maps to -1
+        if len(triangles) < 256:  # cv2.LUT gathers from 8-bit indices several times faster
+            self.ids = self.ids.astype(np.uint8)
+        self._xs, self._ys = np.meshgrid(np.arange(self.x0, self.x1, dtype=np.float32),
+                                         np.arange(self.y0, self.y1, dtype=np.float32))
 
     @property
     def box(self) -> tuple[int, int, int, int]:
@@ -96,12 +93,14 @@ class TriangleRaster:
 
     def maps(self, affines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """remap maps over the box: source x and y for each pixel (-1 outside the triangles)."""
-        a = affines.astype(np.float32).reshape(len(affines), 6)[self._tri]  # (P, 6)
-        mx = np.full(self.ids.shape, -1.0, np.float32)
-        my = np.full(self.ids.shape, -1.0, np.float32)
-        mx[self.inside] = a[:, 0] * self._xs + a[:, 1] * self._ys + a[:, 2]
-        my[self.inside] = a[:, 3] * self._xs + a[:, 4] * self._ys + a[:, 5]
-        return mx, my
+        table = np.zeros((max(len(affines) + 1, 256), 6), np.float32)
+        table[: len(affines)] = affines.reshape(len(affines), 6)
+        table[len(affines) :, [2, 5]] = -1
+        if self.ids.dtype == np.uint8:
+            a = [cv2.LUT(self.ids, np.ascontiguousarray(table[:256, i])) for i in range(6)]
+        else:
+            a = [np.take(table[:, i], self.ids) for i in range(6)]
+        return a[0] * self._xs + a[1] * self._ys + a[2], a[3] * self._xs + a[4] * self._ys + a[5]
 
 
 def warp(image: np.ndarray, raster: TriangleRaster, affines: np.ndarray, interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:

@@ -70,3 +70,12 @@ def test_demo_refuses_an_unwritable_folder(tmp_path):
     blocker.write_text("x")
     r = run_cli("demo", "--output-dir", str(blocker / "sub"))
     assert r.returncode == 2 and "cannot write to" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_mismatch_only_for_self_reenactment(clip, tmp_path):
+    report = tmp_path / "report.json"
+    report.write_text(json.dumps({"clusters": [{"start": 0, "end": 5, "source_frame": 9}, {"start": 6, "end": 11, "source_frame": 7}]}))
+    assert evaluate(clip, clip, clip, report)["mismatch"] == 0.5
+    other = tmp_path / "user.mp4"
+    other.write_bytes(clip.read_bytes())
+    assert "mismatch" not in evaluate(other, clip, clip, report)  # a cross pair has no right answer

@@ -5,9 +5,9 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from streamreen_face.colorspace import from_perceptual, to_perceptual
+from streamreen_face.colorspace import from_perceptual, perceptual_to_rgb8, to_perceptual
 from streamreen_face.masks import seam_mask, target_mask
-from streamreen_face.poisson import poisson_blend, poisson_rhs
+from streamreen_face.poisson import poisson_blend
 from streamreen_face.shape_transfer import betas, smoothed_target, transfer_shape
 from streamreen_face.transfer_nodes import composite
 from streamreen_face.warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
@@ -83,29 +83,33 @@ def test_colour_space_round_trip():
     back = from_perceptual(to_perceptual(rgb))
     assert np.abs(back - rgb).max() < 1e-5
     u8 = rng.integers(0, 256, (32, 32, 3), dtype=np.uint8)
-    assert np.abs(from_perceptual(to_perceptual(u8), exact=False) * 255 - u8).max() < 0.5
+    assert np.array_equal(perceptual_to_rgb8(to_perceptual(u8)), u8)
     assert np.isfinite(to_perceptual(np.zeros((2, 2, 3), np.uint8))).all()  # black stays finite
 
 
 def direct_solve(source, target, mask):
-    """The same discrete problem as poisson_blend, assembled and solved with scipy.sparse."""
+    """The discrete problem poisson_blend documents, assembled pixel by pixel from its
+    definition (guidance from the source on edges touching the mask, from the target
+    elsewhere; the ring fixed to the target) and solved with scipy.sparse."""
     h, w = mask.shape
-    n = (h - 2) * (w - 2)
-    index = np.arange(n).reshape(h - 2, w - 2)
+    index = np.arange((h - 2) * (w - 2)).reshape(h - 2, w - 2)
     rows, cols, vals = [], [], []
-    for y in range(h - 2):
-        for x in range(w - 2):
-            i = index[y, x]
+    rhs = np.zeros((index.size, source.shape[2]))
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            i = index[y - 1, x - 1]
             rows.append(i), cols.append(i), vals.append(4.0)
-            for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-                yy, xx = y + dy, x + dx
-                if 0 <= yy < h - 2 and 0 <= xx < w - 2:
-                    rows.append(i), cols.append(index[yy, xx]), vals.append(-1.0)
-    a = scipy.sparse.csr_matrix((vals, (rows, cols)), shape=(n, n))
-    rhs = poisson_rhs(source, target, mask).astype(np.float64)
+            for yy, xx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
+                guide = source if mask[y, x] or mask[yy, xx] else target
+                rhs[i] += guide[y, x] - guide[yy, xx]
+                if 0 < yy < h - 1 and 0 < xx < w - 1:
+                    rows.append(i), cols.append(index[yy - 1, xx - 1]), vals.append(-1.0)
+                else:
+                    rhs[i] += target[yy, xx]
+    a = scipy.sparse.csr_matrix((vals, (rows, cols)), shape=(index.size, index.size))
     out = target.astype(np.float64).copy()
     for c in range(source.shape[2]):
-        out[1:-1, 1:-1, c] = scipy.sparse.linalg.spsolve(a, rhs[..., c].ravel()).reshape(h - 2, w - 2)
+        out[1:-1, 1:-1, c] = scipy.sparse.linalg.spsolve(a, rhs[:, c]).reshape(h - 2, w - 2)
     return out
 
 
@@ -114,11 +118,12 @@ def test_poisson_matches_a_direct_sparse_solve():
     h, w = 23, 31
     source = rng.uniform(0, 1, (h, w, 3)).astype(np.float32)
     target = rng.uniform(0, 1, (h, w, 3)).astype(np.float32)
-    mask = np.zeros((h, w), bool)
-    cv2.ellipse(mask.view(np.uint8), (15, 11), (10, 6), 20, 0, 360, 1, -1)
-    solved, (y0, y1, x0, x1) = poisson_blend(source, target, mask, margin=2)
-    exact = direct_solve(source[y0:y1, x0:x1], target[y0:y1, x0:x1], mask[y0:y1, x0:x1])
-    assert np.linalg.norm(solved - exact) / np.linalg.norm(exact) < 1e-4
+    for centre in ((15, 11), (3, 2)):  # inside the image; touching two of its borders
+        mask = np.zeros((h, w), bool)
+        cv2.ellipse(mask.view(np.uint8), centre, (10, 6), 20, 0, 360, 1, -1)
+        solved, (y0, y1, x0, x1) = poisson_blend(source, target, mask, margin=2)
+        exact = direct_solve(source[y0:y1, x0:x1], target[y0:y1, x0:x1], mask[y0:y1, x0:x1])
+        assert np.linalg.norm(solved - exact) / np.linalg.norm(exact) < 1e-4
 
 
 def test_poisson_reproduces_the_source_up_to_a_constant_when_inside():
@@ -163,5 +168,7 @@ def test_seam_mask_keeps_the_features_and_stays_in_the_face():
     for i in list(range(17, 27)) + list(range(36, 68)):
         x, y = np.round(pts[i]).astype(int)
         assert seam[y, x], f"landmark {i} outside the seam"
-    actor = target_mask(pts, (512, 512))
+    crop, (x0, y0, x1, y1) = target_mask(pts, (512, 512))
+    actor = np.zeros((512, 512), np.uint8)
+    actor[y0:y1, x0:x1] = crop
     assert (seam <= actor).all(), "on the same face, the seam lies inside the actor's feature mask"
