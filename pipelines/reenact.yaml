@@ -12,6 +12,7 @@ params:
   report: {default: "", help: "also write the clusters and selections as JSON here"}
   db: {default: "", help: "source database; empty: built from the source on demand and cached"}
   window: {default: 0, help: "clustering window in frames; 0 = the whole target (offline)"}
+  kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   w_nr: {default: 0.65, help: "weight of the target shape against the source shapes (paper: 0.65)"}
   crf: {default: 18, help: "H.264 quality of the output"}
 nodes:
@@ -19,7 +20,7 @@ nodes:
   track: {type: tracker}
   feat: {type: features, db: "${db}", source: "${source}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}", source: "${source}", report: "${report}"}
+  match: {type: matcher, db: "${db}", source: "${source}", report: "${report}", kappa: "${kappa}"}
   warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}"}
   blend: {type: blender}
   enc: {type: encoder, location: "${output}", crf: "${crf}"}

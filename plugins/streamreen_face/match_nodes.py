@@ -17,7 +17,7 @@ from .database import FORMAT, VERSION, SourceDatabase, build_params, database_ke
 from .db_node import DatabaseNode, DbProps
 from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
 from .layout import inter_ocular
-from .selection import Selection, select_frame
+from .selection import SPREAD_FLOOR, RunningStats, Selection, expression_distance, expression_vectors, select_frame
 
 TRACKED = frozenset({"face", "landmarks"})
 
@@ -202,6 +202,7 @@ class Clusterer(Node):
 @dataclass
 class MatcherProps(DbProps):
     tau: float = prop(0.8, min=0, doc="weight of the motion distance against the appearance distance (paper: 0.8)")
+    kappa: float = prop(1.0, min=0, doc="weight of the expression distance: landmark measures as deviations from each person's mean (not in the paper; 0: the paper's metric)")
     report: str = prop("", doc="write the clusters and selections as JSON to this file")
 
 
@@ -215,7 +216,7 @@ class Matcher(DatabaseNode):
     """
 
     type_name = "matcher"
-    inputs = {"sink": Caps(meta=frozenset({"lbp", "aligned_landmarks", "cluster"}))}
+    inputs = {"sink": Caps(meta=frozenset({"lbp", "landmarks", "aligned_landmarks", "cluster"}))}
     provides = frozenset({"source_frame", "selection"})
     Props = MatcherProps
     drop_late = False
@@ -230,6 +231,11 @@ class Matcher(DatabaseNode):
         self._index = DistanceIndex(self.db.features, bin_weights())
         self._positions = self.db.positions
         self._scale = 1.0 / float(inter_ocular(self.db.reference))
+        source_expr = expression_vectors(self.db.landmarks)
+        mean = source_expr.mean(0)
+        self._spread = np.maximum(source_expr.std(0), SPREAD_FLOOR)
+        self._source_dev = (source_expr - mean) / self._spread
+        self._target_stats = RunningStats(mean, self._spread)
         self._cluster: list[tuple[Frame, np.ndarray]] = []
         self._previous: tuple[np.ndarray, int] | None = None  # mean positions of C^(k-1), selected source
         self.clusters: list[dict[str, Any]] = []
@@ -256,14 +262,20 @@ class Matcher(DatabaseNode):
         if self._previous is not None:
             v_target = mean_positions - self._previous[0]
             previous = self._previous[1]
-        chosen: Selection = select_frame(rows, v_target, self._positions, previous, self.props.tau)
+        expression = None
+        if self.props.kappa > 0:
+            target_expr = expression_vectors(np.array([f.meta["landmarks"] for f in frames]))
+            self._target_stats.add(target_expr)
+            stats = self._target_stats
+            expression = expression_distance((target_expr.mean(0) - stats.mean) / stats.spread, self._source_dev)
+        chosen: Selection = select_frame(rows, v_target, self._positions, previous, self.props.tau, expression, self.props.kappa)
         self._previous = (mean_positions, chosen.source)
         meta = frames[0].meta
         info = {
             "cluster": meta["cluster"], "start": meta["cluster_start"], "end": meta["cluster_end"],
             "center": meta["cluster_center"], "source_frame": int(self.db.indices[chosen.source]),
             "appearance": round(chosen.appearance, 6), "motion": None if chosen.motion is None else round(chosen.motion, 6),
-            "total": round(chosen.total, 6),
+            "expression": None if chosen.expression is None else round(chosen.expression, 6), "total": round(chosen.total, 6),
         }
         self.clusters.append(info)
         out = []
@@ -279,7 +291,7 @@ class Matcher(DatabaseNode):
     def report(self) -> dict[str, Any]:
         """The clusters and selections so far, with the parameters."""
         return {
-            "parameters": {"tau": self.props.tau, "db": self.props.db, "source": self.props.source or self.db.header.get("source"),
+            "parameters": {"tau": self.props.tau, "kappa": self.props.kappa, "db": self.props.db, "source": self.props.source or self.db.header.get("source"),
                            "reference_frame": self.db.header.get("reference_frame"), "source_frames": len(self.db)},
             "clusters": list(self.clusters),
         }

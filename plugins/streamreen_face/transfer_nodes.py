@@ -141,7 +141,8 @@ class Warper(DatabaseNode):
             src = with_ring(self.db.landmarks[pos])
             texture += b * warp(self._image(pos), raster, triangle_affines(dst, src, self._triangles)).astype(np.float32)
         seam = warp(self._ref_mask, raster, triangle_affines(dst, self._ref_shape, self._triangles), cv2.INTER_NEAREST)
-        seam = (seam > 127) & (cv2.erode(raster.inside.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+        inside = cv2.erode(raster.inside.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        seam = (seam > 127) & (inside > 0)
         out = frame.replace()
         out.meta["reenacted_landmarks"] = reenacted
         out.meta["transfer"] = {"box": (x0, y0, x1, y1), "image": np.clip(texture + 0.5, 0, 255).astype(np.uint8),
@@ -192,6 +193,11 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     source[inner] = transfer["image"][within]
     seam = np.zeros(source.shape[:2], bool)
     seam[inner] = transfer["seam"][within] > 0
+    # the transfer's image is known only inside its box: seam pixels on the box's edge would
+    # read guidance from outside it, so the target keeps them (at the image's border they
+    # lie on the solve's fixed ring anyway)
+    seam[inner][[0, -1], :] = False
+    seam[inner][:, [0, -1]] = False
     target = image[region]
     if color_space == "perceptual":
         solved = perceptual_to_rgb8(solve_box(to_perceptual(source), to_perceptual(target), seam))

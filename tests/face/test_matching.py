@@ -7,7 +7,7 @@ from streamreen_face.align import apply_affine, fit_affine
 from streamreen_face.clustering import WindowClusterer, temporal_clusters
 from streamreen_face.features import BINS, REGIONS, FeatureExtractor, appearance_distance, bin_weights, make_regions
 from streamreen_face.lbp import UNIFORM_TABLE, lbp4, lbp8
-from streamreen_face.selection import motion_distance, select_frame
+from streamreen_face.selection import SPREAD_FLOOR, RunningStats, expression_distance, motion_distance, select_frame
 
 from .synthetic import expression_images, portrait_landmarks
 
@@ -185,3 +185,39 @@ def test_replayed_expressions_are_found_in_another_order():
         previous = chosen.source
     assert len(clusters) < len(target_plan) // 2  # frames of one expression are grouped
     assert found >= {0, 1, 2, 3}, "every replayed expression is selected somewhere"
+
+
+def test_expression_term_breaks_appearance_ties_and_is_off_at_kappa_zero():
+    positions = np.zeros((3, 68, 2))
+    rows = np.array([[0.3, 0.3, 0.3]])  # appearance cannot tell the candidates apart
+    source_z = np.array([[2.0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [-2.0, 0, 0, 0, 0]])  # mouth wide open, rest, closed
+    expression = expression_distance(np.array([1.8, 0, 0, 0, 0]), source_z)
+    chosen = select_frame(rows, None, positions, None, expression=expression, kappa=1.0)
+    assert chosen.source == 0 and chosen.expression == pytest.approx(0.2)
+    rows = np.array([[0.1, 0.3, 0.3]])
+    assert select_frame(rows, None, positions, None, expression=expression[::-1], kappa=0.0).source == 0  # the paper's metric
+
+
+def test_running_stats_start_from_the_prior_and_follow_the_data():
+    stats = RunningStats(np.zeros(5), np.full(5, 0.1), prior_frames=30)
+    assert np.allclose(stats.mean, 0.0) and np.allclose(stats.spread, 0.1)  # only the prior so far
+    stats.add(np.full((30, 5), 2.0))
+    assert np.allclose(stats.mean, 1.0)  # the prior weighs as much as 30 frames
+    assert np.allclose(stats.spread, np.sqrt(0.1**2 / 2))  # the data's own spread is 0; the gap between the means is not spread
+    stats = RunningStats(np.zeros(5), np.full(5, 0.1), prior_frames=30)
+    stats.add(np.random.default_rng(3).normal(5.0, 0.5, (3000, 5)))
+    assert np.abs(stats.mean - 5.0).max() < 0.1 and np.abs(stats.spread - 0.5).max() < 0.05
+    still = RunningStats(np.zeros(5), np.zeros(5), prior_frames=0)
+    still.add(np.ones((10, 5)))
+    assert np.allclose(still.spread, SPREAD_FLOOR)  # a feature that never moves is not scaled up
+
+
+def test_noise_sized_motions_have_no_direction():
+    v_target = np.full((68, 2), 0.002)  # a still face: motion at the level of landmark noise
+    candidates = np.stack([np.full((68, 2), 0.002), np.full((68, 2), -0.002)])
+    with_floor = motion_distance(v_target, candidates)
+    assert with_floor[1] - with_floor[0] < 0.01  # same direction or opposite: both still
+    without = motion_distance(v_target, candidates, floor=0.0)
+    assert without[1] > without[0] + 0.2  # what the floor prevents: noise deciding by direction
+    moving = motion_distance(np.full((68, 2), 0.05), np.stack([np.full((68, 2), 0.05), np.full((68, 2), -0.05)]))
+    assert moving[1] > moving[0] + 0.2  # real motion keeps its direction

@@ -146,6 +146,10 @@ def test_blending_a_frame_into_itself_returns_it():
     for space in ("perceptual", "rgb"):
         out = composite(image, transfer, 9.0, space)
         assert np.abs(out.astype(int) - image.astype(int)).max() <= 1
+    # a seam filling its transfer's whole box: nothing outside the box may be read as source
+    transfer = {"box": (x0, y0, x1, y1), "image": image[y0:y1, x0:x1].copy(), "seam": np.ones((y1 - y0, x1 - x0), np.uint8)}
+    out = composite(image, transfer, 9.0)
+    assert np.abs(out.astype(int) - image.astype(int)).max() <= 1
 
 
 def test_seam_at_the_image_border_does_not_crash_or_smear():
