@@ -6,6 +6,7 @@
 description: Near-live reenactment of a file paced like a camera; records the result.
 max_latency: "${max_latency}"
 params:
+  kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   db: {help: "the user's source database (.srcdb)"}
   input: {help: the video played as if it were a camera}
   loop: {default: 1, help: how many times to play it}
@@ -19,7 +20,7 @@ nodes:
   track: {type: tracker, mode: causal}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}", report: "${report}"}
+  match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}"}
   warp: {type: warper, db: "${db}", wait: "${wait}"}
   blend: {type: blender}
   rec: {type: encoder, location: "${output}"}

@@ -10,6 +10,7 @@
 description: Reenact a live camera with the user's face; stream the result over UDP and record it.
 max_latency: "${max_latency}"
 params:
+  kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   db: {help: "the user's source database (.srcdb), from source-db.yaml or camera-source-db.yaml"}
   device: {default: "", help: "camera device; empty for the system default"}
   max_latency: {default: 500ms, help: "latency budget from capture to output"}
@@ -23,7 +24,7 @@ nodes:
   track: {type: tracker, mode: causal}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}", report: "${report}"}
+  match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}"}
   warp: {type: warper, db: "${db}", wait: "${wait}"}
   blend: {type: blender}
   split: {type: tee}

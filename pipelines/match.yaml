@@ -6,6 +6,7 @@
 # for it and the appearance and motion distances.
 description: Match a target video against a source video and write the selections as JSON.
 params:
+  kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   source: {help: the user's source video}
   target: {help: the actor's target video}
   report: {help: the JSON report to write}
@@ -17,7 +18,7 @@ nodes:
   track: {type: tracker}
   feat: {type: features, db: "${db}", source: "${source}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}", source: "${source}", tau: "${tau}", report: "${report}"}
+  match: {type: matcher, db: "${db}", source: "${source}", tau: "${tau}", kappa: "${kappa}", report: "${report}"}
   out: {type: nullsink}
 links:
   - tgt -> track -> feat -> cluster -> match -> out

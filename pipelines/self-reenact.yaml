@@ -6,6 +6,7 @@
 # A mismatch is a cluster whose selected source frame lies outside the cluster.
 description: Reenact a video with itself as the source (validation); writes the matcher's report.
 params:
+  kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   video: {help: the clip, both source and target}
   output: {help: the reenacted video to write}
   report: {help: the JSON report of clusters and selections}
@@ -15,7 +16,7 @@ nodes:
   track: {type: tracker}
   feat: {type: features, source: "${video}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, source: "${video}", report: "${report}"}
+  match: {type: matcher, source: "${video}", report: "${report}", kappa: "${kappa}"}
   warp: {type: warper, source: "${video}"}
   blend: {type: blender}
   enc: {type: encoder, location: "${output}"}
