@@ -108,3 +108,14 @@ def test_short_source_and_audio_kept_or_absent(tmp_path, audio):
     Pipeline(load_pipeline(REENACT, {"source": str(short), "target": str(target), "output": str(out)})).run()
     counts = probe(out)
     assert counts["video"] == 10 and (counts.get("audio", 0) > 0) == audio
+
+
+def test_frames_without_a_selection_pass_the_warper_and_blender_unchanged(source):
+    """A face but no selection (say the matcher had nothing for it): no transfer, same image."""
+    tracked = run_graph(f"decoder location={source} ! tracker ! listsink")["out"]
+    for f in tracked:
+        f.meta.update(source_frame=None, selection=None)
+    out = run_graph(f"listsrc ! warper source={source} ! blender ! listsink", {"src": tracked})["out"]
+    assert len(out) == len(tracked) and all(f.meta.get("landmarks") is not None for f in out)
+    for a, b in zip(tracked, out):
+        assert b.meta.get("transfer") is None and np.array_equal(a.image, b.image)
