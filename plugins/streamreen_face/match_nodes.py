@@ -207,7 +207,8 @@ class MatcherProps(DbProps):
 
 
 class Matcher(DatabaseNode):
-    """Select one source frame per target cluster by appearance and motion (paper 5.2).
+    """Select one source frame per target cluster by appearance and motion (paper 5.2), and
+    by expression (``kappa``, our addition; docs/matching.md).
 
     Adds ``source_frame`` (the selected frame's index in the source video) and ``selection``
     (cluster id, centre, distances) to every frame of a cluster. ``report=FILE`` (or

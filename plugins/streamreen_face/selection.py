@@ -26,8 +26,8 @@ Choices (the paper is silent or informal):
   candidates, so tau = 0.8 weighs their spread across candidates, not their raw scales;
 * the first cluster has no previous cluster and no previous selection: appearance only;
 * a still landmark (moving less than MOTION_FLOOR inter-ocular distances, about the
-  landmark noise) has no direction: the angular term averages 1 - cos over the landmarks
-  that move in both fields, and counts 0 for the others. Without the floor, on a face that
+  landmark noise) has no direction: the angular term is the mean over all landmarks of
+  1 - cos, with 0 for a landmark that is still in either field. Without the floor, on a face that
   hardly moves (s18.mp4 with dropped frames) the direction of noise decided selections;
   counting "one still, one moving" as 1 instead made a calm actor's selections stick to
   the previous one (docs/matching.md).
@@ -88,8 +88,8 @@ class RunningStats:
 
 
 def expression_distance(target_z: np.ndarray, source_z: np.ndarray) -> np.ndarray:
-    """d_expr: Euclidean distance between a (5,) target expression deviation and (M, 5)
-    candidate deviations (both in units of the user's spread): (M,)."""
+    """d_expr: Euclidean distance between a (5,) target expression and (M, 5) candidate
+    expressions, each a z-score against its own person's statistics: (M,)."""
     return np.linalg.norm(np.asarray(source_z, np.float64) - np.asarray(target_z, np.float64)[None], axis=-1)
 
 
