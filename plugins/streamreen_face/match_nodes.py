@@ -207,8 +207,10 @@ class MatcherProps(DbProps):
 
 
 class Matcher(DatabaseNode):
-    """Select one source frame per target cluster by appearance and motion (paper 5.2), and
-    by expression (``kappa``, our addition; docs/matching.md).
+    """Select one source frame per target cluster by appearance, motion and expression.
+
+    Appearance and motion are the paper's (5.2); the expression term (``kappa``) is our
+    addition (docs/matching.md).
 
     Adds ``source_frame`` (the selected frame's index in the source video) and ``selection``
     (cluster id, centre, distances) to every frame of a cluster. ``report=FILE`` (or
