@@ -48,12 +48,18 @@ def _check_inputs(paths: dict[str, str | None]) -> str | None:
 def evaluate_command(args: argparse.Namespace) -> int:
     from streamreen import MediaError
 
-    from .evaluate import evaluate
+    from .evaluate import evaluate, read_report
 
     problem = _check_inputs({"source": args.source, "target": args.target, "output": args.output, "report": args.report})
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
+    if args.report:
+        try:
+            read_report(args.report)  # before minutes of decoding, not after
+        except ValueError as exc:
+            print(f"error: --report: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     try:
         figures = evaluate(args.source, args.target, args.output, args.report)
     except av.error.FFmpegError as exc:
@@ -80,7 +86,7 @@ def print_figures(figures: dict) -> None:
 
 def write_sheet(target: str, output: str, path: str, source: str | None = None, report: str | None = None, rows: int = 5) -> None:
     """Evenly spaced frames: target, selected source (with a report), result."""
-    from .evaluate import decode
+    from .evaluate import decode, read_report
     from .sheet import contact_sheet
 
     t, o = decode(target), decode(output)
@@ -89,7 +95,7 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
     selected: dict[int, int] = {}
     s_frames: list[np.ndarray] = []
     if report and source:
-        for c in json.loads(Path(report).read_text()).get("clusters", []):
+        for c in read_report(report):
             for i in range(c["start"], c["end"] + 1):
                 selected[i] = c["source_frame"]
         s_frames = decode(source)

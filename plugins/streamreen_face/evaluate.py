@@ -119,6 +119,19 @@ def outside_psnr(target, output, target_lm) -> float:
     return float("inf") if mse == 0 else float(10 * np.log10(255.0**2 / mse))
 
 
+def read_report(path: str | Path) -> list[dict[str, int]]:
+    """The clusters of a matcher's JSON report: dicts with int ``start``, ``end`` and
+    ``source_frame``. Raises ValueError naming the file when it is not such a report."""
+    try:
+        clusters = json.loads(Path(path).read_text())["clusters"]
+        for c in clusters:
+            if not all(isinstance(c[k], int) for k in ("start", "end", "source_frame")):
+                raise TypeError
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: not a matcher report (JSON with clusters of start, end, source_frame)") from exc
+    return clusters
+
+
 def mismatch_rate(report: dict[str, Any]) -> float:
     clusters = report.get("clusters", [])
     if not clusters:
@@ -151,5 +164,5 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         "frames": n,
     }
     if report and Path(source).resolve() == Path(target).resolve():  # only self-reenactment has a right answer
-        figures["mismatch"] = mismatch_rate(json.loads(Path(report).read_text()))
+        figures["mismatch"] = mismatch_rate({"clusters": read_report(report)})
     return figures

@@ -79,3 +79,11 @@ def test_mismatch_only_for_self_reenactment(clip, tmp_path):
     other = tmp_path / "user.mp4"
     other.write_bytes(clip.read_bytes())
     assert "mismatch" not in evaluate(other, clip, clip, report)  # a cross pair has no right answer
+
+
+def test_eval_refuses_a_report_that_is_not_one(clip, tmp_path):
+    for text in ("not json", '{"clusters": [{"start": 0}]}', "[1, 2]"):
+        bad = tmp_path / "report.json"
+        bad.write_text(text)
+        r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--report", str(bad))
+        assert r.returncode == 2 and "not a matcher report" in r.stderr and "Traceback" not in r.stderr, r.stderr
