@@ -1,7 +1,12 @@
 """``python -m streamreen`` runs the command line."""
 
+import os
 import sys
 
-from ._cli import main
+try:
+    from ._cli import entry
+except KeyboardInterrupt:  # Ctrl-C while the libraries load: nothing to finish yet
+    print("interrupted", file=sys.stderr)
+    os._exit(130)
 
-sys.exit(main())
+entry()

@@ -9,6 +9,7 @@ import argparse
 import importlib.metadata
 import json
 import logging
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -278,8 +279,36 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+_STATE = {"interrupted_outside_a_run": False}
+
+
+def entry() -> None:
+    """The ``streamreen`` console script: :func:`main`, then exit with its code.
+
+    A Ctrl-C that lands while the plugins' libraries are still loading can leave one of
+    them half-initialized, and the interpreter's teardown then hung (2 of about 400 runs,
+    the signal 0.67-0.74 s after the start). Nothing is open or running at that point, so
+    the process leaves at once instead.
+    """
+    code = main()
+    if _STATE["interrupted_outside_a_run"]:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``streamreen`` command; returns the exit code."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # before a run's own handlers were in place (start-up)
+        print("interrupted", file=sys.stderr)
+        _STATE["interrupted_outside_a_run"] = True
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         commands = list(importlib.metadata.entry_points(group=COMMAND_GROUP))
         parser = build_parser(commands)
@@ -300,9 +329,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (PluginError, StreamreenError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE if isinstance(exc, (PluginError, ValueError)) else EXIT_FAILURE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into e.g. head, which stopped reading
         sys.stderr.close()
         return EXIT_OK

@@ -103,11 +103,26 @@ def test_interrupt_leaves_a_playable_file_and_exits_130(tmp_path, sig):
     out = tmp_path / "o.mp4"
     proc = subprocess.Popen([sys.executable, "-m", "streamreen", "launch", f"decoder location={clip} ! identity sleep=10 ! encoder location={out}"],
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".*.part")) and time.monotonic() < deadline:  # the run has begun
+        time.sleep(0.05)
+    time.sleep(1.0)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err
     counts = probe(out)
     assert 0 < counts["video"] < 600 and counts["audio"] > 0
+    assert not list(tmp_path.glob(".*.part"))
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.6, 0.9, 1.2])
+def test_interrupt_while_starting_up_exits_130_at_once(tmp_path, delay):
+    clip = make_clip(tmp_path / "long.mp4", frames=300)
+    proc = subprocess.Popen([sys.executable, "-m", "streamreen", "launch", f"decoder location={clip} ! identity sleep=10 ! encoder location={tmp_path}/o.mp4"],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     assert not list(tmp_path.glob(".*.part"))
