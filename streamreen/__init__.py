@@ -7,6 +7,7 @@ entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
+from ._cli import run_graph_cli
 from ._files import check_output_folder, part_path, write_atomic
 from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
 from ._frame import CHANNEL_ORDER, EOS, Frame
@@ -50,5 +51,6 @@ __all__ = [
     "media_error",
     "part_path",
     "prop",
+    "run_graph_cli",
     "write_atomic",
 ]

@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 from collections.abc import Sequence
+from typing import Any
 from pathlib import Path
 
 from ._bus import Message
@@ -110,11 +111,18 @@ def _params(items: Sequence[str]) -> dict[str, str]:
     return params
 
 
-def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
-    """Run a validated graph the way the CLI does: console, signals, stats, exit code."""
-    budget = args.max_latency if args.max_latency is not None else graph.max_latency_ms
-    pipeline = Pipeline(graph, max_latency_ms=budget, queue_size=args.queue_size)
-    console = Console(_verbosity(args))
+def run_graph_cli(graph: Graph, *, verbosity: int = 1, stats: bool = False, max_latency: float | None = None,
+                  queue_size: int | None = None, report: str | None = None) -> int:
+    """Run a validated graph the way ``streamreen run`` does and return its exit code.
+
+    Progress or a live status line on stderr (``verbosity`` 0 errors only, 1 normal, 2 also
+    tracebacks and drops), Ctrl-C or SIGTERM ending the streams so the outputs are finished
+    and playable (a second one aborts), the per-node table with ``stats``, the nodes'
+    reports written to ``report``. Exit codes as for the CLI: 0, 1 (a node failed), 130.
+    """
+    budget = max_latency if max_latency is not None else graph.max_latency_ms
+    pipeline = Pipeline(graph, max_latency_ms=budget, queue_size=queue_size)
+    console = Console(verbosity)
     pipeline.bus.subscribe(console)
     signals = {"count": 0}
 
@@ -128,30 +136,35 @@ def run_graph_cli(graph: Graph, args: argparse.Namespace) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        report = pipeline.run()
+        run = pipeline.run()
     except NodeError as exc:
         console.close()
-        if args.stats and getattr(exc, "report", None) is not None:
+        if stats and getattr(exc, "report", None) is not None:
             print(exc.report.table(), file=sys.stderr)
-        if not args.verbose:
+        if verbosity < 2:
             print("(run with -v for the traceback)", file=sys.stderr)
         return EXIT_FAILURE
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
         console.close()
-    if args.stats:
-        print(report.table(), file=sys.stderr)
-    if args.report:
-        write_reports(graph, args.report)
-        if not args.quiet:
-            print(f"wrote {args.report}", file=sys.stderr)
-    if not args.quiet:
-        fps = sum(n.frames_in for n in report.nodes if not graph.nodes[n.name].outputs) / max(report.elapsed, 1e-9)
-        state = "interrupted" if report.interrupted else "done"
-        dropped = f", {report.dropped} frames dropped" if report.dropped else ""
-        print(f"{state} in {report.elapsed:.1f} s ({fps:.1f} frames/s at the sinks{dropped})", file=sys.stderr)
-    return EXIT_INTERRUPTED if report.interrupted else EXIT_OK
+    if stats:
+        print(run.table(), file=sys.stderr)
+    if report:
+        write_reports(graph, report)
+        if verbosity:
+            print(f"wrote {report}", file=sys.stderr)
+    if verbosity:
+        fps = sum(n.frames_in for n in run.nodes if not graph.nodes[n.name].outputs) / max(run.elapsed, 1e-9)
+        state = "interrupted" if run.interrupted else "done"
+        dropped = f", {run.dropped} frames dropped" if run.dropped else ""
+        print(f"{state} in {run.elapsed:.1f} s ({fps:.1f} frames/s at the sinks{dropped})", file=sys.stderr)
+    return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+
+
+def _run_settings(args: argparse.Namespace) -> dict[str, Any]:
+    return {"verbosity": _verbosity(args), "stats": args.stats, "max_latency": args.max_latency,
+            "queue_size": args.queue_size, "report": args.report}
 
 
 def write_reports(graph: Graph, path: str) -> None:
@@ -197,13 +210,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise PipelineError("streamreen run needs a pipeline file (or --list)")
     _check_report_folder(args)
     graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
-    return run_graph_cli(graph, args)
+    return run_graph_cli(graph, **_run_settings(args))
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
     _check_report_folder(args)
     graph = launch_pipeline(" ".join(args.description), registry=_registry(args))
-    return run_graph_cli(graph, args)
+    return run_graph_cli(graph, **_run_settings(args))
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:

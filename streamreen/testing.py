@@ -44,6 +44,15 @@ def caps_of(frames: Sequence[Frame], *, live: bool = False) -> Caps:
     return Caps(width=w, height=h, rate=1 / first.time_base, meta=keys, extra={"frames": len(frames), "live": live})
 
 
+def make_node(cls: type[Node], props: Mapping[str, Any] | None = None) -> Node:
+    """A node of class ``cls`` with ``props`` validated as a pipeline would."""
+    raw = {k: (v, None) for k, v in (props or {}).items()}
+    built, problems = build_props(cls.Props, raw, node=cls.type_name)
+    if problems:
+        raise ValueError("; ".join(str(p) for p in problems))
+    return cls(built)
+
+
 def run_node(
     node: Node | type[Node],
     frames: Iterable[Frame | tuple[str, Frame]],
@@ -57,11 +66,7 @@ def run_node(
     would). ``caps`` defaults to caps derived from the frames on each pad.
     """
     if isinstance(node, type):
-        raw = {k: (v, None) for k, v in (props or {}).items()}
-        built, problems = build_props(node.Props, raw, node=node.type_name)
-        if problems:
-            raise ValueError("; ".join(str(p) for p in problems))
-        node = node(built)
+        node = make_node(node, props)
     items = [(None, f) if isinstance(f, Frame) else f for f in frames]
     default_pad = next(iter(node.inputs), "sink")
     items = [(pad or default_pad, f) for pad, f in items]

@@ -16,7 +16,7 @@ import av
 import cv2
 import numpy as np
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def setup(subparsers) -> None:
@@ -187,7 +187,7 @@ def demo(args: argparse.Namespace) -> int:
 
 
 def _demo(folder: Path, seconds: float) -> int:
-    from streamreen import Pipeline, launch_pipeline
+    from streamreen import launch_pipeline, run_graph_cli
 
     from .evaluate import evaluate
 
@@ -204,7 +204,11 @@ def _demo(folder: Path, seconds: float) -> int:
         f"decoder location={q(str(target))} ! tracker ! features db={q(str(db))} source={q(str(source))} ! clusterer "
         f"! matcher db={q(str(db))} source={q(str(source))} report={q(str(report))} ! warper db={q(str(db))} source={q(str(source))} "
         f"! blender ! encoder location={q(str(output))}")
-    Pipeline(graph).run()
+    code = run_graph_cli(graph)
+    if code == EXIT_INTERRUPTED:
+        print(f"the frames reenacted so far are in {output}" if output.exists() else "interrupted before any frame was reenacted", file=sys.stderr)
+    if code != EXIT_OK:
+        return code
     print("evaluating...", file=sys.stderr)
     figures = evaluate(source, target, output)
     (folder / "figures.json").write_text(json.dumps(figures, indent=1))

@@ -56,12 +56,18 @@ class CorrectionParams:
 @dataclass
 class Corrected:
     """One frame's result: ``landmarks`` (68, 2) float32 or None without a face, ``raw``
-    (the fit), and whether the frame is a key frame."""
+    (the fit), whether the frame is a key frame, and ``causal``: the forward chain alone,
+    what causal mode would have given (the same as ``landmarks`` in causal mode)."""
 
     index: int
     landmarks: np.ndarray | None
     raw: np.ndarray | None
     key: bool
+    causal: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.causal is None:
+            self.causal = self.landmarks
 
 
 @dataclass
@@ -119,7 +125,7 @@ class Corrector:
             backward.append(points)
         for s, b in zip(steps, reversed(backward)):
             a = (s.index - start) / span
-            out.append(Corrected(s.index, ((1 - a) * s.forward + a * b).astype(np.float32), s.raw, False))
+            out.append(Corrected(s.index, ((1 - a) * s.forward + a * b).astype(np.float32), s.raw, False, s.forward))
         return out
 
     def _reset(self) -> list[Corrected]:

@@ -14,6 +14,9 @@ array              shape, dtype      meaning
 ``landmarks``      (N, 68, 2) f32    image coordinates
 ``affines``        (N, 2, 3) f32     frame -> reference
 ``aligned``        (N, 68, 2) f32    landmarks in reference coordinates
+``causal``         (N, 68, 2) f32    the tracker's causal landmarks (``landmarks_causal``),
+                                     image coordinates: what a live target is matched to
+``aligned_causal`` (N, 68, 2) f32    those in reference coordinates
 ``features``       (N, 2625) f32     LBP descriptors (:mod:`features`)
 ``reference``      (68, 2) f32       the reference shape
 ``jpeg``           (bytes,) uint8    the frames, JPEG, one after the other
@@ -46,7 +49,9 @@ from streamreen import MediaError, part_path
 from .layout import inter_ocular
 
 FORMAT = "streamreen-srcdb"
-VERSION = 1
+VERSION = 2
+ARRAYS = ("indices", "landmarks", "affines", "aligned", "causal", "aligned_causal", "features", "reference", "jpeg", "jpeg_offsets")
+PER_FRAME = ("landmarks", "affines", "aligned", "causal", "aligned_causal", "features")
 
 
 def cache_dir() -> Path:
@@ -79,6 +84,8 @@ class SourceDatabase:
     landmarks: np.ndarray
     affines: np.ndarray
     aligned: np.ndarray
+    causal: np.ndarray
+    aligned_causal: np.ndarray
     features: np.ndarray
     reference: np.ndarray
     jpeg: np.ndarray
@@ -95,6 +102,15 @@ class SourceDatabase:
     def positions(self) -> np.ndarray:
         """(N, 68, 2) aligned landmarks over the reference's inter-ocular distance."""
         return self.aligned / float(inter_ocular(self.reference))
+
+    def matching_shapes(self, causal: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(landmarks, positions), each (N, 68, 2) float32: image coordinates and aligned
+        over the reference's inter-ocular distance, from the causal chain when the target is
+        tracked causally (its landmarks then differ from the bidirectional ones by up to
+        0.03 inter-ocular distance, enough to change the selections; docs/matching.md)."""
+        if not causal:
+            return self.landmarks, self.positions
+        return self.causal, self.aligned_causal / float(inter_ocular(self.reference))
 
     def image(self, i: int) -> np.ndarray:
         """Frame at database position ``i``: (H, W, 3) uint8 RGB."""
@@ -114,7 +130,7 @@ class SourceDatabase:
     def save(self, path: str | Path) -> None:
         """Write atomically (temporary name, then rename)."""
         part = part_path(path)
-        arrays = {name: getattr(self, name) for name in ("indices", "landmarks", "affines", "aligned", "features", "reference", "jpeg", "jpeg_offsets")}
+        arrays = {name: getattr(self, name) for name in ARRAYS}
         header = np.frombuffer(json.dumps(self.header).encode(), np.uint8)
         with open(part, "wb") as f:
             np.savez(f, header=header, **arrays)
@@ -142,11 +158,11 @@ def load_database(path: str | Path) -> SourceDatabase:
         raise MediaError(f"{path} is a version {header.get('version')} source database; this streamreen reads version {VERSION}")
     try:
         with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in ("indices", "landmarks", "affines", "aligned", "features", "reference", "jpeg", "jpeg_offsets")}
+            arrays = {k: data[k] for k in ARRAYS}
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise MediaError(f"{path}: the source database is corrupt ({type(exc).__name__}: {exc}); delete it to rebuild") from exc
     n = len(arrays["indices"])
-    if n == 0 or any(len(arrays[k]) != n for k in ("landmarks", "affines", "aligned", "features")) or len(arrays["jpeg_offsets"]) != n + 1:
+    if n == 0 or any(len(arrays[k]) != n for k in PER_FRAME) or len(arrays["jpeg_offsets"]) != n + 1:
         raise MediaError(f"{path}: the source database is corrupt (inconsistent array lengths); delete it to rebuild")
     return SourceDatabase(header, **arrays)
 

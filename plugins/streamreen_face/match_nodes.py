@@ -13,7 +13,8 @@ import numpy as np
 from streamreen import Caps, Frame, MediaError, Node, check_output_folder, prop, write_atomic
 
 from .clustering import STOP_RULES, WindowClusterer
-from .database import FORMAT, VERSION, SourceDatabase, build_params, database_key
+from .align import apply_affine
+from .database import FORMAT, PER_FRAME, VERSION, SourceDatabase, build_params, database_key
 from .db_node import DatabaseNode, DbProps
 from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
 from .layout import inter_ocular
@@ -55,7 +56,7 @@ class SrcDb(Node):
     def start(self) -> None:
         self._waiting: list[tuple[int, np.ndarray, np.ndarray, bytes]] = []
         self._extractor: FeatureExtractor | None = None
-        self._rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bytes]] = []
+        self._rows: list[tuple] = []  # index, then the per-frame arrays of the database, then the JPEG
         self._done = False
 
     def process(self, frame: Frame, pad: str) -> None:
@@ -72,7 +73,10 @@ class SrcDb(Node):
             self._extractor = FeatureExtractor(landmarks)
             self._reference_index = frame.index
         feature, aligned = self._extractor.describe(gray, landmarks)
-        self._rows.append((frame.index, landmarks, self._extractor.alignment(landmarks).astype(np.float32), aligned, feature, jpeg.tobytes()))
+        causal = frame.meta.get("landmarks_causal")
+        causal = landmarks if causal is None else causal
+        aligned_causal = apply_affine(self._extractor.alignment(causal), causal)
+        self._rows.append((frame.index, landmarks, self._extractor.alignment(landmarks).astype(np.float32), aligned, causal, aligned_causal, feature, jpeg.tobytes()))
         return None
 
     def flush(self) -> None:
@@ -85,7 +89,7 @@ class SrcDb(Node):
     def stop(self) -> None:
         if not self._done:
             return
-        indices, landmarks, affines, aligned, features, jpegs = zip(*self._rows)
+        indices, *per_frame, jpegs = zip(*self._rows)
         offsets = np.cumsum([0] + [len(j) for j in jpegs]).astype(np.int64)
         params = build_params(self._tracker, self.props.reference)
         header = {
@@ -93,9 +97,9 @@ class SrcDb(Node):
             "key": database_key(self._source, params) if self._source and os.path.isfile(self._source) else "",
             "size": list(self._size), "rate": self._rate, "reference_frame": self._reference_index,
         }
-        db = SourceDatabase(header, np.array(indices, np.int64), np.array(landmarks, np.float32), np.array(affines, np.float32),
-                            np.array(aligned, np.float32), np.array(features, np.float32), self._extractor.reference,
-                            np.frombuffer(b"".join(jpegs), np.uint8), offsets)
+        arrays = {name: np.array(column, np.float32) for name, column in zip(PER_FRAME, per_frame)}
+        db = SourceDatabase(header, np.array(indices, np.int64), reference=self._extractor.reference,
+                            jpeg=np.frombuffer(b"".join(jpegs), np.uint8), jpeg_offsets=offsets, **arrays)
         db.save(self.props.location)
         self.post("info", f"wrote {self.props.location} ({len(indices)} face frames, reference frame {self._reference_index})")
 
@@ -227,14 +231,15 @@ class Matcher(DatabaseNode):
     def configure(self, caps: dict[str, Caps]) -> Caps:
         if self.props.report:
             check_output_folder(self.props.report, "report")
+        self._causal = caps["sink"].extra.get("tracking") == "causal"
         return super().configure(caps)
 
     def start(self) -> None:
         super().start()
         self._index = DistanceIndex(self.db.features, bin_weights())
-        self._positions = self.db.positions
+        source_landmarks, self._positions = self.db.matching_shapes(self._causal)
         self._scale = 1.0 / float(inter_ocular(self.db.reference))
-        source_expr = expression_vectors(self.db.landmarks)
+        source_expr = expression_vectors(source_landmarks)
         mean = source_expr.mean(0)
         self._spread = np.maximum(source_expr.std(0), SPREAD_FLOOR)
         self._source_dev = (source_expr - mean) / self._spread

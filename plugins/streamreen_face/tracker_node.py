@@ -17,7 +17,7 @@ from .correction import CorrectionParams, Corrector
 from .detection import HogDetector
 from .tracking import FaceTracker, Observation
 
-FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "face_box", "face_confidence", "key_frame", "face_id", "faces"})
+FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "landmarks_causal", "face_box", "face_confidence", "key_frame", "face_id", "faces"})
 
 
 @dataclass(kw_only=True)
@@ -54,8 +54,10 @@ class TrackerProps:
 class Tracker(Node):
     """Put 68 facial landmarks on every frame and stabilise them with optical flow.
 
-    Metadata written on every frame: ``face`` (bool), ``landmarks`` and ``landmarks_raw``
-    ((68, 2) float32 image coordinates, or None without a face), ``face_box`` ([x0, y0, x1,
+    Metadata written on every frame: ``face`` (bool), ``landmarks``, ``landmarks_raw`` (the
+    fit) and ``landmarks_causal`` (the correction from past frames only, what causal mode
+    gives; kept in source databases so that a live target is matched against landmarks
+    tracked the same way) ((68, 2) float32 image coordinates, or None without a face), ``face_box`` ([x0, y0, x1,
     y1] of the landmarks), ``face_confidence`` (0..1), ``key_frame``, ``face_id`` and
     ``faces`` (every detected face: id and box). Frames without a face pass with
     ``face=False``. In bidirectional mode frames wait for the next key frame (at most
@@ -79,7 +81,8 @@ class Tracker(Node):
         live = bool(caps["sink"].extra.get("live"))
         self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
         out = super().configure(caps)
-        return out.replace(extra={**out.extra, "tracker": dataclasses.asdict(p)})
+        tracking = ("bidirectional" if self._bidirectional else "causal") if p.correct else "fit"
+        return out.replace(extra={**out.extra, "tracker": dataclasses.asdict(p), "tracking": tracking})
 
     def lookahead(self) -> int:
         bidirectional = getattr(self, "_bidirectional", self.props.mode == "bidirectional")
@@ -106,7 +109,7 @@ class Tracker(Node):
         obs = self._tracker.update(gray, frame.image)
         self._report(frame, obs)
         if self._corrector is None:
-            return [annotate(frame, obs, obs.landmarks, False)]
+            return [annotate(frame, obs, obs.landmarks, False, obs.landmarks)]
         self._waiting[frame.index] = (frame, obs)
         return self._emit(self._corrector.push(frame.index, gray, obs))
 
@@ -114,7 +117,7 @@ class Tracker(Node):
         out = []
         for res in results:
             frame, obs = self._waiting.pop(res.index)
-            out.append(annotate(frame, obs, res.landmarks, res.key))
+            out.append(annotate(frame, obs, res.landmarks, res.key, res.causal))
         return out
 
     def _report(self, frame: Frame, obs: Observation) -> None:
@@ -130,7 +133,7 @@ class Tracker(Node):
         return self._emit(self._corrector.flush()) if self._corrector is not None else []
 
 
-def annotate(frame: Frame, obs: Observation, landmarks: np.ndarray | None, key: bool) -> Frame:
+def annotate(frame: Frame, obs: Observation, landmarks: np.ndarray | None, key: bool, causal: np.ndarray | None) -> Frame:
     """``frame`` with the tracker's metadata (see :class:`Tracker`)."""
     out = frame.replace()
     found = obs.found and landmarks is not None
@@ -138,6 +141,7 @@ def annotate(frame: Frame, obs: Observation, landmarks: np.ndarray | None, key: 
         "face": found,
         "landmarks": landmarks if found else None,
         "landmarks_raw": obs.landmarks if found else None,
+        "landmarks_causal": causal if found else None,
         "face_box": obs.box if found else None,
         "face_confidence": obs.confidence if found else 0.0,
         "key_frame": key,

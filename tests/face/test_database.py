@@ -7,9 +7,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from streamreen import MediaError, NodeError, Pipeline, PipelineError, launch_pipeline, load_pipeline
+from streamreen import Caps, MediaError, NodeError, Pipeline, PipelineError, launch_pipeline, load_pipeline
+from streamreen.testing import make_node
 from streamreen_face import database
 from streamreen_face.database import load_database, open_database
+from streamreen_face.layout import inter_ocular
+from streamreen_face.match_nodes import Matcher
 
 from .synthetic import moving_clip, write_video
 
@@ -112,3 +115,24 @@ def test_match_pipeline_self_reenactment_report(tmp_path):
                 "--report", str(report2), env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
     assert r.returncode == 0, r.stderr
     assert json.loads(report2.read_text())["clusters"] == clusters
+
+
+def test_causal_landmarks_are_kept_and_matched_against_a_causal_target(source_video, tmp_path):
+    # key_mouth=1: a key frame every few frames, so the bidirectional landmarks differ from the causal
+    def build(mode):
+        path = tmp_path / f"{mode}.srcdb"
+        Pipeline(launch_pipeline(f"decoder location={source_video} ! tracker mode={mode} key_mouth=1 ! srcdb location={path}")).run()
+        return load_database(path)
+
+    both, causal = build("bidirectional"), build("causal")
+    np.testing.assert_array_equal(both.causal, causal.landmarks)
+    np.testing.assert_array_equal(causal.causal, causal.landmarks)
+    assert not np.array_equal(both.landmarks, both.causal)
+    assert np.allclose(both.aligned_causal[0], both.reference, atol=1e-3)
+
+    for tracking, expected in (("causal", both.matching_shapes(True)), ("bidirectional", both.matching_shapes(False))):
+        matcher = make_node(Matcher, {"db": str(tmp_path / "bidirectional.srcdb")})
+        matcher.configure({"sink": Caps(extra={"tracking": tracking})})
+        matcher.start()
+        np.testing.assert_array_equal(matcher._positions, expected[1])
+    np.testing.assert_allclose(both.matching_shapes(True)[1] * inter_ocular(both.reference), both.aligned_causal, rtol=1e-5)

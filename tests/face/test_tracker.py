@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from streamreen import PipelineError, launch_pipeline
-from streamreen.testing import caps_of, run_node
+from streamreen.testing import caps_of, make_node, run_node
 from streamreen_face.layout import inter_ocular, jitter
 from streamreen_face.tracker_node import FACE_KEYS, Tracker
 from streamreen_face.tracking import fit_confidence
@@ -30,6 +30,19 @@ def test_landmarks_follow_known_affine_motion(mode):
         expected = apply(m, apply(cv2.invertAffineTransform(transforms[0]), first))
         error = np.linalg.norm(f.meta["landmarks"] - expected, axis=1).mean() / iod
         assert error < 0.06, f"frame {f.index}: mean error {error:.3f} inter-ocular distances"
+
+
+def test_bidirectional_mode_also_gives_the_causal_landmarks():
+    frames, _ = moving_clip(24)
+    # key_mouth 1: any mouth will do, so a key frame comes every min_key_gap frames
+    nodes = {mode: make_node(Tracker, {"mode": mode, "key_mouth": 1.0}) for mode in ("causal", "bidirectional")}
+    causal, both = (run_node(node, frames) for node in nodes.values())
+    assert [n.out_caps.extra["tracking"] for n in nodes.values()] == ["causal", "bidirectional"]
+    for c, b in zip(causal, both):
+        np.testing.assert_array_equal(c.meta["landmarks_causal"], c.meta["landmarks"])
+        np.testing.assert_array_equal(b.meta["landmarks_causal"], c.meta["landmarks"])
+    differ = [not np.array_equal(b.meta["landmarks"], b.meta["landmarks_causal"]) for b in both]
+    assert sum(differ) >= 10  # the backward chain changed the frames between key frames
 
 
 def test_correction_reduces_jitter_on_a_still_face_with_noise():

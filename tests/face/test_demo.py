@@ -1,0 +1,46 @@
+"""``streamreen demo``, the README's second command: a whole run, and an interrupted one."""
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from conftest import probe, run_cli
+
+
+def test_demo_writes_the_video_figures_and_sheet(tmp_path):
+    folder = tmp_path / "demo"
+    r = run_cli("demo", "--output-dir", str(folder), "--seconds", "2", timeout=300)
+    assert r.returncode == 0, r.stderr
+    for name in ("source.mp4", "target.mp4", "reenacted.mp4", "report.json", "figures.json", "sheet.png"):
+        assert (folder / name).stat().st_size > 0, name
+    target, result = probe(folder / "target.mp4"), probe(folder / "reenacted.mp4")
+    assert result["video"] == target["video"] > 0 and result["audio"] > 0
+    figures = json.loads((folder / "figures.json").read_text())
+    assert figures["face_rate"] > 0.5 and math.isfinite(figures["identity_transfer"])
+    assert json.loads((folder / "report.json").read_text())["clusters"]
+    assert f"in {folder}/" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_interrupted_demo_keeps_what_was_reenacted(tmp_path):
+    folder = tmp_path / "demo"
+    proc = subprocess.Popen([sys.executable, "-m", "streamreen", "demo", "--output-dir", str(folder), "--seconds", "30"],
+                            stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 240
+    while not (folder / "source.srcdb").exists() and time.monotonic() < deadline:  # the reenactment's frames move
+        time.sleep(0.1)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=120)
+    reader.join(timeout=10)
+    err = "".join(lines)
+    assert proc.returncode == 130, err
+    assert "the frames reenacted so far are in" in err and "Traceback" not in err
+    assert 0 < probe(folder / "reenacted.mp4")["video"] < probe(folder / "target.mp4")["video"]
+    assert not (folder / "figures.json").exists() and not list(folder.glob(".*.part"))
