@@ -1,11 +1,16 @@
 """Matching benchmarks (issue 4): self-reenactment mismatches and the speed of each step.
 
     python benchmarks/bench_match.py [--clips d0.mp4 ...] [--window 15]
+    python benchmarks/bench_match.py --drop 0.01 0.05 [--seeds 2] [--clips d10.mp4]
 
 Self-reenactment: each clip is matched against itself through ``pipelines/match.yaml``; a
 mismatch is a cluster whose selected source frame lies outside the cluster. Speed: feature
 extraction per frame, clustering per frame (offline and windowed), and per cluster the
 selection against a 300-frame source. Exits non-zero when a target is missed.
+
+``--drop``: the live chain instead (causal tracker, window 10), run offline with that share
+of the frames removed at random before tracking, as a loaded machine drops them; it prints
+the mismatches per rate and seed (no target).
 """
 
 from __future__ import annotations
@@ -18,8 +23,10 @@ import time
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from streamreen import Pipeline, load_pipeline
+from streamreen.testing import run_graph
 from streamreen_face.clustering import WindowClusterer
 from streamreen_face.database import open_database
 from streamreen_face.features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
@@ -36,6 +43,27 @@ def self_match(clip: Path, window: int, folder: Path) -> tuple[int, int]:
     Pipeline(load_pipeline(ROOT / "pipelines" / "match.yaml", params)).run()
     clusters = json.loads(report.read_text())["clusters"]
     return sum(not c["start"] <= c["source_frame"] <= c["end"] for c in clusters), len(clusters)
+
+
+def dropped_match(clip: Path, frames: list, rate: float, seed: int) -> tuple[int, int]:
+    rng = np.random.default_rng(seed)
+    kept = [f for f in frames if rng.random() >= rate]
+    out = run_graph(f"listsrc ! tracker mode=causal ! features source={clip} ! clusterer window=10 ! matcher source={clip} ! listsink",
+                    {"src": kept})["out"]
+    clusters = {f.meta["selection"]["cluster"]: f.meta["selection"] for f in out if f.meta.get("selection")}
+    return sum(not c["start"] <= c["source_frame"] <= c["end"] for c in clusters.values()), len(clusters)
+
+
+def drops(clips: list[str], rates: list[float], seeds: int) -> int:
+    print("live chain, self-reenactment mismatches with frames removed before tracking:")
+    for name in clips:
+        clip = VIDEOS / name
+        frames = run_graph(f"decoder location={clip} ! listsink")["out"]
+        for rate in rates:
+            for seed in range(seeds):
+                m, n = dropped_match(clip, frames, rate, seed)
+                print(f"  {name:<8} {100 * rate:4.1f}% removed, seed {seed}: {m:>3}/{n:<4} = {100 * m / n:4.1f}%", flush=True)
+    return 0
 
 
 def speed(clip: Path) -> dict[str, float]:
@@ -83,10 +111,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--clips", nargs="*", default=CLIPS)
     parser.add_argument("--window", type=int, default=15)
+    parser.add_argument("--drop", type=float, nargs="*", metavar="RATE", help="shares of frames to remove (the live chain)")
+    parser.add_argument("--seeds", type=int, default=2, help="random draws per --drop rate")
     args = parser.parse_args()
     if not VIDEOS.is_dir():
         print(f"no footage at {VIDEOS}", file=sys.stderr)
         return 2
+    if args.drop:
+        return drops(args.clips, args.drop, args.seeds)
     ok = True
     s = speed(VIDEOS / "d3.mp4")
     print(f"speed (d3.mp4, {s['source']}-frame source, {s['clusters']} clusters):")
