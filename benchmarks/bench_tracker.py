@@ -5,7 +5,9 @@
 Speed: landmarks alone in tracking mode (no detection), the whole node with the flow
 correction, and detection on its own, per frame, on the 512x512 clips. Stability: landmark
 jitter (mean norm of the second temporal difference over the inter-ocular distance) with
-and without the correction, and the correlation of mouth opening between the two.
+and without the correction, and the correlation of mouth opening (the issue's check that
+the landmarks still follow real motion) and of eye opening (mean of both eyes: blinks)
+between the two.
 Exits non-zero when a target is missed.
 """
 
@@ -43,19 +45,19 @@ def track(frames: list[Frame], props: dict) -> np.ndarray:
     return np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
 
 
-def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, int, float]:
-    """Jitter of the fit and of the corrected landmarks, mouth-opening correlation between
-    them, key frames, and the floor: jitter of landmarks carried by flow alone (no fit)."""
-    floor = jitter(track(frames, {"mode": "causal", "flow_weight": 1.0, "inner_lip_weight": 1.0, "flow_tolerance": 1e3}))
+def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, float, int, float]:
+    """Jitter of the fit and of the corrected landmarks, mouth- and eye-opening correlation
+    between them, key frames, and the floor: jitter of landmarks carried by flow alone (no fit)."""
+    floor = jitter(track(frames, {"mode": "causal", "flow_weight": 1.0, "inner_lip_weight": 1.0, "eyelid_weight": 1.0, "flow_tolerance": 1e3}))
     out = run_node(Tracker, frames, {"mode": mode})
     raw = np.array([f.meta["landmarks_raw"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
     cor = np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
     ok = ~np.isnan(raw[:, 0, 0])
-    mo_raw = expression_measures(raw[ok])["mouth_open"]
-    mo_cor = expression_measures(cor[ok])["mouth_open"]
-    corr = float(np.corrcoef(mo_raw, mo_cor)[0, 1])
+    m_raw, m_cor = expression_measures(raw[ok]), expression_measures(cor[ok])
+    corr = float(np.corrcoef(m_raw["mouth_open"], m_cor["mouth_open"])[0, 1])
+    eyes = float(np.mean([np.corrcoef(m_raw[k], m_cor[k])[0, 1] for k in ("eye_open_right", "eye_open_left")]))
     keys = sum(f.meta["key_frame"] for f in out)
-    return jitter(raw), jitter(cor), corr, keys, floor
+    return jitter(raw), jitter(cor), corr, eyes, keys, floor
 
 
 def per_frame(frames: list[Frame], props: dict) -> float:
@@ -114,11 +116,11 @@ def main() -> int:
         print(f"  one detection (full size) {1e3 * s['detect']:.2f}; every 30 frames: {1e3 * s['detect'] / 30:.2f} amortized")
         ok &= 1 / s["landmarks"] >= 200 and 1 / s["causal"] >= 100 and 1 / s["bidirectional"] >= 100
     print(f"stability ({args.mode}):")
-    print(f"  {'clip':<8} {'jitter raw':>10} {'corrected':>10} {'reduction':>10} {'mouth corr':>10} {'keys':>5} {'flow alone':>10}")
+    print(f"  {'clip':<8} {'jitter raw':>10} {'corrected':>10} {'reduction':>10} {'mouth corr':>10} {'eye corr':>9} {'keys':>5} {'flow alone':>10}")
     for name in args.clips:
-        jr, jc, corr, keys, floor = stability(decode(VIDEOS / name), args.mode)
+        jr, jc, corr, eyes, keys, floor = stability(decode(VIDEOS / name), args.mode)
         red = 1 - jc / jr
-        print(f"  {name:<8} {jr:>10.4f} {jc:>10.4f} {100 * red:>9.1f}% {corr:>10.3f} {keys:>5} {floor:>10.4f}")
+        print(f"  {name:<8} {jr:>10.4f} {jc:>10.4f} {100 * red:>9.1f}% {corr:>10.3f} {eyes:>9.3f} {keys:>5} {floor:>10.4f}")
         ok &= red >= 0.30 and corr >= 0.95
     print("all targets met" if ok else "TARGET MISSED")
     return 0 if ok else 1

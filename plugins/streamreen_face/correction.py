@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .flow import FlowField, blend, gaussian_weights, neighbourhood, propagate
-from .layout import INNER_LIPS, expression_measures, inter_ocular
+from .layout import EYELIDS, INNER_LIPS, expression_measures, inter_ocular
 from .tracking import Observation
 
 
@@ -43,6 +43,7 @@ class CorrectionParams:
     spacing: float = 1.0
     weight: float = 0.9
     inner_lip_weight: float = 0.5
+    eyelid_weight: float = 0.5
     tolerance: float = 0.2
     key_confidence: float = 0.7
     key_mouth: float = 0.08
@@ -90,6 +91,7 @@ class Corrector:
         self._flow = FlowField(params.flow_preset, params.flow_size)
         self._point_weights = np.full(68, params.weight, np.float32)
         self._point_weights[INNER_LIPS] = params.inner_lip_weight
+        self._point_weights[EYELIDS] = params.eyelid_weight
         self._prev: tuple[np.ndarray, np.ndarray] | None = None  # gray, corrected landmarks
         self._key_index: int | None = None
         self._pending: list[_Step] = []

@@ -21,6 +21,7 @@ RIGHT_EYE = np.arange(36, 42)
 LEFT_EYE = np.arange(42, 48)
 OUTER_LIPS = np.arange(48, 60)
 INNER_LIPS = np.arange(60, 68)
+EYELIDS = np.array([37, 38, 40, 41, 43, 44, 46, 47])  # the eyes without their corners
 MOUTH = np.arange(48, 68)
 
 

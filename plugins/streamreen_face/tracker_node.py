@@ -42,6 +42,7 @@ class TrackerProps:
     spacing: float = prop(1.0, min=0.1, doc="pixels between neighbourhood circles (paper: 1)")
     flow_weight: float = prop(0.9, min=0, max=1, doc="share of the flow estimate in a corrected landmark")
     inner_lip_weight: float = prop(0.5, min=0, max=1, doc="share of the flow estimate on the inner lips, where teeth and tongue break the flow")
+    eyelid_weight: float = prop(0.5, min=0, max=1, doc="share of the flow estimate on the eyelids, too thin for the shrunk flow to follow a blink")
     flow_tolerance: float = prop(0.2, min=0.001, doc="flow/fit disagreement (inter-ocular distances) beyond which the fit wins")
     key_confidence: float = prop(0.7, min=0, max=1, doc="fit confidence a key frame needs")
     key_mouth: float = prop(0.08, min=0, doc="largest inner-lip gap (inter-ocular distances) of a key frame: near-neutral")
@@ -98,7 +99,8 @@ class Tracker(Node):
                                     cut_threshold=p.cut_threshold, select=p.select, track_id=p.track_id,
                                     lost_detect_every=p.lost_detect_every)
         self._corrector = Corrector(CorrectionParams(
-            r=p.r, p=p.p, sigma=p.sigma, spacing=p.spacing, weight=p.flow_weight, inner_lip_weight=p.inner_lip_weight, tolerance=p.flow_tolerance,
+            r=p.r, p=p.p, sigma=p.sigma, spacing=p.spacing, weight=p.flow_weight, inner_lip_weight=p.inner_lip_weight,
+            eyelid_weight=p.eyelid_weight, tolerance=p.flow_tolerance,
             key_confidence=p.key_confidence, key_mouth=p.key_mouth, min_gap=p.min_key_gap, max_gap=p.max_key_gap,
             flow_preset=p.flow_preset, flow_size=p.flow_size, bidirectional=self._bidirectional)) if p.correct else None
         self._waiting: OrderedDict[int, tuple[Frame, Observation]] = OrderedDict()
