@@ -108,7 +108,7 @@ class Tracker(Node):
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
         gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-        obs = self._tracker.update(gray, frame.image)
+        obs = self._tracker.update(gray, frame.image, frame.index)
         self._report(frame, obs)
         if self._corrector is None:
             return [annotate(frame, obs, obs.landmarks, False, obs.landmarks)]

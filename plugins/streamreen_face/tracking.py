@@ -63,8 +63,11 @@ class FaceTracker:
         self.identities = Identities()
         self._landmarks: np.ndarray | None = None
         self._box_from_landmarks: np.ndarray | None = None  # detector box relative to the landmark box
-        self._since_detect = 0
-        self._since_attempt = 10**9
+        # detections fall on a fixed grid of frame indices (the first frame seen in each slot
+        # of redetect_every frames), so a dropped frame does not shift every later one
+        self._detect_slot: int | None = None
+        self._attempt_slot: int | None = None
+        self._seen = 0
         self._thumb: np.ndarray | None = None
         self._face_id: int | None = None
         self._faces: list[Detection] = []
@@ -84,9 +87,9 @@ class FaceTracker:
         b = self.backend.fit(gray, rgb, np.concatenate([c - half, c + half]).astype(np.float32))
         return a, fit_confidence(a, b)
 
-    def _detect(self, gray: np.ndarray, continuing: bool) -> Detection | None:
-        self._since_attempt = 0
-        self._since_detect = 0
+    def _detect(self, gray: np.ndarray, continuing: bool, index: int) -> Detection | None:
+        self._attempt_slot = index // self.lost_detect_every
+        self._detect_slot = index // self.redetect_every
         self._faces = self.identities.assign(self.detector.detect(gray))
         if continuing and self._landmarks is not None and self.select != "id":
             target = box_of(self._landmarks)
@@ -102,23 +105,25 @@ class FaceTracker:
         obs.faces = list(self._faces)
         return obs
 
-    def update(self, gray: np.ndarray, rgb: np.ndarray) -> Observation:
-        """Track the face into this frame. gray (H, W) uint8, rgb (H, W, 3) uint8."""
+    def update(self, gray: np.ndarray, rgb: np.ndarray, index: int | None = None) -> Observation:
+        """Track the face into this frame. gray (H, W) uint8, rgb (H, W, 3) uint8; ``index``
+        the frame's index in the stream (default: how many frames came before), which
+        schedules the detections."""
+        index = self._seen if index is None else index
+        self._seen += 1
         thumb = cv2.resize(gray, (32, 32), interpolation=cv2.INTER_AREA)
         cut = scene_cut(self._thumb, thumb, self.cut_threshold)
         self._thumb = thumb
-        self._since_detect += 1
-        self._since_attempt += 1
         obs = Observation(found=False, cut=cut)
         if cut:
             self.identities.reset()
             self._landmarks = None
         tracking = self._landmarks is not None
-        if not tracking and self._since_attempt < self.lost_detect_every and not cut:
+        if not tracking and index // self.lost_detect_every == self._attempt_slot and not cut:
             return self._lose(obs)
         detection = None
-        if not tracking or self._since_detect >= self.redetect_every:
-            detection = self._detect(gray, tracking)
+        if not tracking or index // self.redetect_every != self._detect_slot:
+            detection = self._detect(gray, tracking, index)
             obs.detected = True
             if detection is None:
                 return self._lose(obs)
@@ -129,7 +134,7 @@ class FaceTracker:
             landmarks, confidence = self._fit(gray, rgb, self._init_box(self._landmarks))
             new_track = False
             if confidence < self.min_confidence:
-                detection = self._detect(gray, True)
+                detection = self._detect(gray, True, index)
                 obs.detected = True
                 if detection is None:
                     return self._lose(obs)

@@ -175,3 +175,22 @@ def test_bidirectional_waits_at_most_max_key_gap_frames():
         node.stop()
     assert [f.index for f in emitted] == list(range(40))
     assert held <= 8
+
+
+def test_detections_keep_their_frame_grid_when_frames_are_missing():
+    """Re-detection falls on the first frame seen in each slot of redetect_every frames, so
+    a dropped frame does not shift every later detection (and the track after it)."""
+    from streamreen_face.backends import make_backend
+    from streamreen_face.detection import HogDetector
+    from streamreen_face.tracking import FaceTracker
+
+    frames, _ = moving_clip(70)
+    tracker = FaceTracker(make_backend("dlib"), HogDetector(), redetect_every=30)
+    detected = []
+    for f in frames:
+        if f.index in (30, 45):  # lost on the way: the detection's own frame, and another
+            continue
+        gray = cv2.cvtColor(f.image, cv2.COLOR_RGB2GRAY)
+        if tracker.update(gray, f.image, f.index).detected:
+            detected.append(f.index)
+    assert detected == [0, 31, 60]
