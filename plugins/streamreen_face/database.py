@@ -155,7 +155,8 @@ def load_database(path: str | Path) -> SourceDatabase:
     """Load a database; MediaError when the file is corrupt or of another format version."""
     header = read_header(path)
     if header.get("version") != VERSION:
-        raise MediaError(f"{path} is a version {header.get('version')} source database; this streamreen reads version {VERSION}")
+        raise MediaError(f"{path} is a version {header.get('version')} source database; this streamreen reads version {VERSION}: "
+                         "build it again (pipelines/source-db.yaml), or give source=VIDEO to rebuild it")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in ARRAYS}

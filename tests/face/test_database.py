@@ -136,3 +136,16 @@ def test_causal_landmarks_are_kept_and_matched_against_a_causal_target(source_vi
         matcher.start()
         np.testing.assert_array_equal(matcher._positions, expected[1])
     np.testing.assert_allclose(both.matching_shapes(True)[1] * inter_ocular(both.reference), both.aligned_causal, rtol=1e-5)
+
+
+def test_a_database_of_another_format_version_is_refused_or_rebuilt(source_video, tmp_path):
+    path = tmp_path / "user.srcdb"
+    db = open_database(str(path), str(source_video))
+    database._cache.clear()
+    db.header["version"] = database.VERSION - 1
+    db.save(path)
+    with pytest.raises(MediaError, match=f"version {database.VERSION - 1} source database; this streamreen reads version {database.VERSION}: build it again"):
+        load_database(path)
+    messages = []
+    rebuilt = open_database(str(path), str(source_video), on_build=messages.append)
+    assert "rebuilding" in messages[0] and rebuilt.header["version"] == database.VERSION
