@@ -7,7 +7,6 @@ entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
-from ._cli import run_graph_cli
 from ._files import check_output_folder, part_path, write_atomic
 from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
 from ._frame import CHANNEL_ORDER, EOS, Frame
@@ -54,3 +53,17 @@ __all__ = [
     "run_graph_cli",
     "write_atomic",
 ]
+
+
+def __getattr__(name: str):
+    # the command-line module loads on first use, so ``import streamreen`` stays light (a
+    # Ctrl-C that lands while ``python -m streamreen`` imports the package cannot be caught)
+    if name == "run_graph_cli":
+        from ._cli import run_graph_cli
+
+        return run_graph_cli
+    raise AttributeError(f"module 'streamreen' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), "run_graph_cli"})

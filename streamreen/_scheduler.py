@@ -21,7 +21,7 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from ._bus import Bus, Message
@@ -112,6 +112,7 @@ class _Runtime:
         self.outputs: list[tuple[_Runtime, str]] = []
         self.current: int | None = None
         self.thread: threading.Thread | None = None
+        self.finished = threading.Event()  # the thread's work is done (it may still be exiting)
         self.started = False
 
 
@@ -231,10 +232,12 @@ class Pipeline:
                 if self.single_thread:
                     break
                 target = self._run_source if rt.node.is_source() else self._run_filter
-                rt.thread = threading.Thread(target=target, args=(rt,), name=f"streamreen:{rt.node.name}", daemon=True)
+                rt.thread = threading.Thread(target=self._thread_main, args=(rt, target), name=f"streamreen:{rt.node.name}", daemon=True)
                 rt.thread.start()
             next_progress = time.monotonic() + progress_interval
-            while any(rt.thread.is_alive() for rt in self._runtimes.values() if rt.thread is not None):
+            # wait on the work, not on the threads: a thread whose work is done can still take
+            # a while to exit (native teardown), and nothing needs it any more
+            while not all(rt.finished.is_set() for rt in self._runtimes.values() if rt.thread is not None):
                 self.bus.dispatch(timeout=0.05)
                 if self._error is not None and not self._aborted.is_set():
                     self.abort()
@@ -271,11 +274,11 @@ class Pipeline:
             if rt.thread is not None:
                 rt.thread.join(max(0.0, deadline - time.monotonic()))
                 if rt.thread.is_alive():
-                    self.bus.post(Message("warning", f"node '{rt.node.name}' did not finish within {JOIN_TIMEOUT:.0f} s of the stop; left running", rt.node.name))
+                    self.bus.post(Message("warning", f"node '{rt.node.name}' finished, but its thread did not exit within {JOIN_TIMEOUT:.0f} s; left behind", rt.node.name))
 
     def _stop_all(self) -> None:
         for rt in reversed(list(self._runtimes.values())):
-            if not rt.started or (rt.thread is not None and rt.thread.is_alive()):
+            if not rt.started or (rt.thread is not None and not rt.finished.is_set()):
                 continue
             try:
                 rt.node.stop()
@@ -314,6 +317,13 @@ class Pipeline:
     def _send_eos(self, rt: _Runtime) -> None:
         for downstream, pad in rt.outputs:
             downstream.inbox.put(pad, EOS)  # type: ignore[union-attr]
+
+    @staticmethod
+    def _thread_main(rt: _Runtime, target: Callable[[_Runtime], None]) -> None:
+        try:
+            target(rt)
+        finally:
+            rt.finished.set()
 
     def _run_source(self, rt: _Runtime) -> None:
         gen = None
