@@ -35,6 +35,7 @@ DEFAULT_QUEUE_SIZE = 4
 LIVE_QUEUE_SIZE = 2
 DEFAULT_LIVE_BUDGET_MS = 500.0
 JOIN_TIMEOUT = 10.0
+STALL_TIMEOUT = 10.0  # after a stop request, seconds without any frame moving before giving up
 
 
 class _Aborted(Exception):
@@ -127,12 +128,15 @@ class Pipeline:
     queue_size : frames per link queue (default 4 in file mode, 2 in live mode).
     single_thread : run every node in the calling thread, frame by frame in topological order
         (for measuring what the threads buy, and for debugging); no queues, so nothing drops.
+    stall_timeout : after a stop request, seconds without any frame moving before the run
+        gives up on the nodes still at work (a warning names them) and ends.
     """
 
     def __init__(self, graph: Graph, *, max_latency_ms: float | None = None, queue_size: int | None = None,
-                 single_thread: bool = False):
+                 single_thread: bool = False, stall_timeout: float = STALL_TIMEOUT):
         self.graph = graph
         self.single_thread = single_thread
+        self.stall_timeout = stall_timeout
         self.bus = Bus()
         self.live = graph.live
         self.declared_latency_ms, self.latency_parts = graph.lookahead_ms()
@@ -235,10 +239,17 @@ class Pipeline:
                 rt.thread = threading.Thread(target=self._thread_main, args=(rt, target), name=f"streamreen:{rt.node.name}", daemon=True)
                 rt.thread.start()
             next_progress = time.monotonic() + progress_interval
+            moved, last_move = -1, time.monotonic()
             # wait on the work, not on the threads: a thread whose work is done can still take
             # a while to exit (native teardown), and nothing needs it any more
             while not all(rt.finished.is_set() for rt in self._runtimes.values() if rt.thread is not None):
                 self.bus.dispatch(timeout=0.05)
+                now_moved = sum(rt.stats.frames_in + rt.stats.frames_out for rt in self._runtimes.values())
+                if now_moved != moved:
+                    moved, last_move = now_moved, time.monotonic()
+                elif self._stopping.is_set() and time.monotonic() - last_move > self.stall_timeout:
+                    self._give_up_stalled()
+                    break
                 if self._error is not None and not self._aborted.is_set():
                     self.abort()
                 if time.monotonic() >= next_progress:
@@ -258,6 +269,14 @@ class Pipeline:
             self._error.report = report  # type: ignore[attr-defined]
             raise self._error
         return report
+
+    def _give_up_stalled(self) -> None:
+        """After a stop, no frame has moved for ``stall_timeout`` s: abort, naming the nodes
+        still at work; the others are stopped (their outputs finished) as usual."""
+        stuck = [rt.node.name for rt in self._runtimes.values() if rt.thread is not None and not rt.finished.is_set()]
+        self.bus.post(Message("warning", f"no frame moved for {self.stall_timeout:g} s after the stop; leaving without "
+                                         f"{', '.join(stuck)}", None, {"nodes": stuck}))
+        self.abort()
 
     def _start_all(self) -> None:
         for rt in self._runtimes.values():

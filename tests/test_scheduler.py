@@ -171,6 +171,45 @@ def test_request_stop_drains_and_reports_interrupted():
     assert report.nodes[-1].frames_in == report.nodes[0].frames_out
 
 
+def test_a_stop_that_stalls_gives_up_on_the_stuck_node_and_finishes_the_others():
+    stopped = []
+
+    class Stuck(Node):
+        """Hangs in flush, as a node stuck in a library call would."""
+
+        type_name = "stuck"
+
+        def process(self, frame, pad):
+            return frame
+
+        def flush(self):
+            time.sleep(3.0)
+
+    class Rec(Node):
+        """Records its stop."""
+
+        type_name = "rec"
+        outputs = {}
+
+        def process(self, frame, pad):
+            return None
+
+        def stop(self):
+            stopped.append("rec")
+
+    reg = default_registry().copy()
+    reg.add(Stuck)
+    reg.add(Rec)
+    pipeline = Pipeline(launch_pipeline("testsrc count=0 width=32 height=24 ! stuck ! rec", registry=reg), stall_timeout=0.5)
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    threading.Timer(0.3, pipeline.request_stop).start()
+    start = time.monotonic()
+    report = pipeline.run()
+    assert report.interrupted and any("no frame moved for 0.5 s after the stop; leaving without stuck0" in w for w in warnings)
+    assert time.monotonic() - start < 5 and stopped == ["rec"]
+
+
 def test_live_mode_drops_instead_of_queueing():
     graph = launch_pipeline("testsrc live=true rate=50 count=50 width=32 height=24 ! identity sleep=40 ! nullsink")
     pipeline = Pipeline(graph, max_latency_ms=300)
