@@ -110,9 +110,20 @@ def test_flush_runs_at_end_of_stream():
     assert Lifecycle.calls == ["start", "flush", "stop"]
 
 
-def test_failure_in_start_stops_the_nodes_already_started():
-    events = []
+class RecordsStop(Node):
+    """Passes frames on and records its stop."""
 
+    type_name = "rec"
+    events: list[str] = []
+
+    def process(self, frame, pad):
+        return frame
+
+    def stop(self):
+        RecordsStop.events.append("rec stop")
+
+
+def test_failure_in_start_stops_the_nodes_already_started():
     class Bad(Node):
         """Fails to start."""
 
@@ -124,23 +135,13 @@ def test_failure_in_start_stops_the_nodes_already_started():
         def process(self, frame, pad):
             return frame
 
-    class Rec(Node):
-        """Records stop."""
-
-        type_name = "rec"
-
-        def process(self, frame, pad):
-            return frame
-
-        def stop(self):
-            events.append("rec stop")
-
+    RecordsStop.events = []
     reg = default_registry().copy()
     reg.add(Bad)
-    reg.add(Rec)
+    reg.add(RecordsStop)
     with pytest.raises(NodeError, match="badstart0.*no model"):
         run_graph("listsrc ! rec ! badstart ! listsink", {"src": make_frames(3)}, registry=reg)
-    assert events == ["rec stop"]
+    assert RecordsStop.events == ["rec stop"]
 
 
 def test_failure_is_prompt_even_behind_blocked_queues():
@@ -172,8 +173,6 @@ def test_request_stop_drains_and_reports_interrupted():
 
 
 def test_a_stop_that_stalls_gives_up_on_the_stuck_node_and_finishes_the_others():
-    stopped = []
-
     class Stuck(Node):
         """Hangs in flush, as a node stuck in a library call would."""
 
@@ -185,29 +184,18 @@ def test_a_stop_that_stalls_gives_up_on_the_stuck_node_and_finishes_the_others()
         def flush(self):
             time.sleep(3.0)
 
-    class Rec(Node):
-        """Records its stop."""
-
-        type_name = "rec"
-        outputs = {}
-
-        def process(self, frame, pad):
-            return None
-
-        def stop(self):
-            stopped.append("rec")
-
+    RecordsStop.events = []
     reg = default_registry().copy()
     reg.add(Stuck)
-    reg.add(Rec)
-    pipeline = Pipeline(launch_pipeline("testsrc count=0 width=32 height=24 ! stuck ! rec", registry=reg), stall_timeout=0.5)
+    reg.add(RecordsStop)
+    pipeline = Pipeline(launch_pipeline("testsrc count=0 width=32 height=24 ! stuck ! rec ! nullsink", registry=reg), stall_timeout=0.5)
     warnings = []
     pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
     threading.Timer(0.3, pipeline.request_stop).start()
     start = time.monotonic()
     report = pipeline.run()
     assert report.interrupted and any("no frame moved for 0.5 s after the stop; leaving without stuck0" in w for w in warnings)
-    assert time.monotonic() - start < 5 and stopped == ["rec"]
+    assert time.monotonic() - start < 5 and RecordsStop.events == ["rec stop"]
 
 
 def test_live_mode_drops_instead_of_queueing():
