@@ -239,14 +239,14 @@ class Pipeline:
                 rt.thread = threading.Thread(target=self._thread_main, args=(rt, target), name=f"streamreen:{rt.node.name}", daemon=True)
                 rt.thread.start()
             next_progress = time.monotonic() + progress_interval
-            moved, last_move = -1, time.monotonic()
+            moved, last_move, stop_seen = -1, time.monotonic(), False
             # wait on the work, not on the threads: a thread whose work is done can still take
             # a while to exit (native teardown), and nothing needs it any more
             while not all(rt.finished.is_set() for rt in self._runtimes.values() if rt.thread is not None):
                 self.bus.dispatch(timeout=0.05)
                 now_moved = sum(rt.stats.frames_in + rt.stats.frames_out for rt in self._runtimes.values())
-                if now_moved != moved:
-                    moved, last_move = now_moved, time.monotonic()
+                if now_moved != moved or (self._stopping.is_set() and not stop_seen):  # the clock starts at the stop
+                    moved, last_move, stop_seen = now_moved, time.monotonic(), self._stopping.is_set()
                 elif self._stopping.is_set() and time.monotonic() - last_move > self.stall_timeout:
                     self._give_up_stalled()
                     break

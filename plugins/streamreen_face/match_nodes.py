@@ -72,11 +72,13 @@ class SrcDb(Node):
                 return None
             self._extractor = FeatureExtractor(landmarks)
             self._reference_index = frame.index
-        feature, aligned = self._extractor.describe(gray, landmarks)
+        affine = self._extractor.alignment(landmarks)
+        feature = self._extractor.describe_canvas(self._extractor.canvas(gray, affine))
+        aligned = apply_affine(affine, landmarks)
         causal = frame.meta.get("landmarks_causal")
+        aligned_causal = aligned if causal is None or causal is landmarks else apply_affine(self._extractor.alignment(causal), causal)
         causal = landmarks if causal is None else causal
-        aligned_causal = apply_affine(self._extractor.alignment(causal), causal)
-        self._rows.append((frame.index, landmarks, self._extractor.alignment(landmarks).astype(np.float32), aligned, causal, aligned_causal, feature, jpeg.tobytes()))
+        self._rows.append((frame.index, landmarks, affine.astype(np.float32), aligned, causal, aligned_causal, feature, jpeg.tobytes()))
         return None
 
     def flush(self) -> None:
