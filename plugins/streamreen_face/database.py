@@ -151,12 +151,17 @@ def read_header(path: str | Path) -> dict[str, Any]:
     return header
 
 
-def load_database(path: str | Path) -> SourceDatabase:
-    """Load a database; MediaError when the file is corrupt or of another format version."""
-    header = read_header(path)
+def check_version(path: str | Path, header: dict[str, Any]) -> None:
+    """MediaError when the database ``header`` read from ``path`` is of another format version."""
     if header.get("version") != VERSION:
         raise MediaError(f"{path} is a version {header.get('version')} source database; this streamreen reads version {VERSION}: "
                          "build it again (pipelines/source-db.yaml), or give source=VIDEO to rebuild it")
+
+
+def load_database(path: str | Path) -> SourceDatabase:
+    """Load a database; MediaError when the file is corrupt or of another format version."""
+    header = read_header(path)
+    check_version(path, header)
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in ARRAYS}

@@ -9,7 +9,7 @@ from typing import Any
 
 from streamreen import Caps, MediaError, Node, prop
 
-from .database import open_database, read_header
+from .database import check_version, open_database, read_header
 
 
 @dataclass
@@ -29,7 +29,7 @@ def check_db_props(props: Any) -> None:
     if not Path(props.db).is_file():
         raise ValueError(f"source database not found: {props.db}; give source=VIDEO to build it")
     try:
-        read_header(props.db)
+        check_version(props.db, read_header(props.db))
     except MediaError as exc:
         raise ValueError(str(exc)) from None
 

@@ -146,6 +146,8 @@ def test_a_database_of_another_format_version_is_refused_or_rebuilt(source_video
     db.save(path)
     with pytest.raises(MediaError, match=f"version {database.VERSION - 1} source database; this streamreen reads version {database.VERSION}: build it again"):
         load_database(path)
+    with pytest.raises(PipelineError, match="version .* source database"):  # before any frame
+        launch_pipeline(f"testsrc ! tracker ! features db={path} ! nullsink")
     messages = []
     rebuilt = open_database(str(path), str(source_video), on_build=messages.append)
     assert "rebuilding" in messages[0] and rebuilt.header["version"] == database.VERSION
