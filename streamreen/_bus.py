@@ -34,7 +34,9 @@ class Bus:
     """Collects messages from any thread; :meth:`dispatch` delivers them to subscribers."""
 
     def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[Message] = queue.SimpleQueue()
+        # not SimpleQueue: on CPython 3.11 its get(timeout=...) waits for ever when a signal
+        # handler runs during the wait and returns after the deadline (Ctrl-C hung the CLI)
+        self._queue: queue.Queue[Message] = queue.Queue()
         self._subscribers: list[tuple[Subscriber, frozenset[str] | None]] = []
 
     def subscribe(self, callback: Subscriber, kinds: Iterable[str] | None = None) -> None:

@@ -338,3 +338,26 @@ def test_single_thread_mode_gives_the_same_result():
 def test_single_thread_mode_reports_failures():
     with pytest.raises(NodeError, match="identity0.*frame 4"):
         run_graph("listsrc ! identity error_after=4 ! listsink", {"src": make_frames(10)}, single_thread=True)
+
+
+def test_bus_dispatch_survives_a_slow_signal_handler():
+    """A signal handler that returns after dispatch's deadline must not leave it waiting
+    for a message that never comes (it did with queue.SimpleQueue on CPython 3.11)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import os, signal, threading, time\n"
+        "from streamreen._bus import Bus\n"
+        "bus = Bus()\n"
+        "signal.signal(signal.SIGUSR1, lambda s, f: time.sleep(0.1))\n"
+        "for delay in (0.21, 0.43, 0.62, 0.84):\n"
+        "    threading.Timer(delay, os.kill, (os.getpid(), signal.SIGUSR1)).start()\n"
+        "for _ in range(40):\n"
+        "    bus.dispatch(timeout=0.05)\n"
+    )
+    try:
+        r = subprocess.run([sys.executable, "-c", code], timeout=20, capture_output=True, text=True)
+    except subprocess.TimeoutExpired:
+        pytest.fail("Bus.dispatch(timeout=0.05) still waiting 20 s after the signals")
+    assert r.returncode == 0, r.stderr

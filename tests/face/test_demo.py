@@ -37,7 +37,12 @@ def test_interrupted_demo_keeps_what_was_reenacted(tmp_path):
         time.sleep(0.1)
     time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=120)
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        reader.join(timeout=10)
+        raise AssertionError("the demo did not end within 120 s of Ctrl-C:\n" + "".join(lines)) from None
     reader.join(timeout=10)
     err = "".join(lines)
     assert proc.returncode == 130, err
