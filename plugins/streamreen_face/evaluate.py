@@ -37,13 +37,14 @@ def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
 
 
 def track(frames: list[np.ndarray]) -> list[np.ndarray | None]:
-    """dlib landmarks (68, 2) per frame (None without a face), no flow correction."""
+    """dlib landmarks (68, 2) per frame (None without a face): a fit on every frame, no flow
+    correction, repeated pictures fitted again."""
     from streamreen import Frame
     from streamreen.testing import run_node
 
     from .tracker_node import Tracker
 
-    out = run_node(Tracker, [Frame(im, i, i) for i, im in enumerate(frames)], {"correct": False})
+    out = run_node(Tracker, [Frame(im, i, i) for i, im in enumerate(frames)], {"correct": False, "repeat_tolerance": 0})
     return [f.meta["landmarks"] for f in out]
 
 

@@ -15,9 +15,10 @@ from streamreen import Caps, Frame, Node, prop
 from .backends import backend_names, make_backend
 from .correction import CorrectionParams, Corrector
 from .detection import HogDetector
-from .tracking import FaceTracker, Observation
+from .tracking import FaceTracker, Observation, repeats
 
-FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "landmarks_causal", "face_box", "face_confidence", "key_frame", "face_id", "faces"})
+FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "landmarks_causal", "face_box", "face_confidence", "key_frame", "face_id", "faces",
+                       "repeat"})
 
 
 @dataclass(kw_only=True)
@@ -31,6 +32,7 @@ class TrackerProps:
     redetect_every: int = prop(30, min=1, doc="run the detector at least every this many frames")
     min_confidence: float = prop(0.3, min=0, max=1, doc="below this fit confidence the face is re-detected, then given up")
     cut_threshold: float = prop(30.0, min=1, doc="mean grey-level change of a 32x32 thumbnail that counts as a scene cut")
+    repeat_tolerance: float = prop(0.15, min=0, doc="mean grey-level change (frame shrunk 4x) up to which a frame repeats the previous one and keeps its landmarks; 0: off")
     lost_detect_every: int = prop(5, min=1, doc="while no face is tracked, try detecting every this many frames")
     select: str = prop("largest", choices=("largest", "central", "id"), doc="which face to follow when there are several")
     track_id: int | None = prop(None, min=0, doc="with select=id: the face id to follow (ids are in the 'faces' metadata)")
@@ -60,7 +62,9 @@ class Tracker(Node):
     gives; kept in source databases so that a live target is matched against landmarks
     tracked the same way) ((68, 2) float32 image coordinates, or None without a face), ``face_box`` ([x0, y0, x1,
     y1] of the landmarks), ``face_confidence`` (0..1), ``key_frame``, ``face_id`` and
-    ``faces`` (every detected face: id and box). Frames without a face pass with
+    ``faces`` (every detected face: id and box), and ``repeat``: the picture repeats the
+    previous frame's (see :func:`tracking.repeats`), and so does all of the above, so that
+    nothing downstream moves on a frozen frame. Frames without a face pass with
     ``face=False``. In bidirectional mode frames wait for the next key frame (at most
     ``max_key_gap``).
     """
@@ -105,21 +109,40 @@ class Tracker(Node):
             flow_preset=p.flow_preset, flow_size=p.flow_size, bidirectional=self._bidirectional)) if p.correct else None
         self._waiting: OrderedDict[int, tuple[Frame, Observation]] = OrderedDict()
         self._lost = False
+        self._anchor: tuple[int, np.ndarray] | None = None  # index and gray of the last frame that was not a repeat
+        self._repeats: dict[int, list[Frame]] = {}  # repeats of a frame still waiting for its landmarks
+        self._last: Frame | None = None  # the last frame emitted
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
         gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-        obs = self._tracker.update(gray, frame.image, frame.index)
-        self._report(frame, obs)
-        if self._corrector is None:
-            return [annotate(frame, obs, obs.landmarks, False, obs.landmarks)]
-        self._waiting[frame.index] = (frame, obs)
-        return self._emit(self._corrector.push(frame.index, gray, obs))
+        if self._anchor is not None and repeats(self._anchor[1], gray, self.props.repeat_tolerance):
+            if self._anchor[0] not in self._waiting:
+                assert self._last is not None
+                return [self._remember(repeat_of(frame, self._last))]
+            self._repeats.setdefault(self._anchor[0], []).append(frame)
+            out = []
+        else:
+            self._anchor = (frame.index, gray)
+            obs = self._tracker.update(gray, frame.image, frame.index)
+            self._report(frame, obs)
+            if self._corrector is None:
+                return [self._remember(annotate(frame, obs, obs.landmarks, False, obs.landmarks))]
+            self._waiting[frame.index] = (frame, obs)
+            out = self._emit(self._corrector.push(frame.index, gray, obs))
+        if len(self._waiting) + sum(map(len, self._repeats.values())) >= self.props.max_key_gap:
+            out += self._emit(self._corrector.flush())  # the declared lookahead counts repeats too
+        return out
+
+    def _remember(self, frame: Frame) -> Frame:
+        self._last = frame
+        return frame
 
     def _emit(self, results) -> list[Frame]:
         out = []
         for res in results:
             frame, obs = self._waiting.pop(res.index)
-            out.append(annotate(frame, obs, res.landmarks, res.key, res.causal))
+            out.append(self._remember(annotate(frame, obs, res.landmarks, res.key, res.causal)))
+            out += [self._remember(repeat_of(r, out[-1])) for r in self._repeats.pop(res.index, [])]
         return out
 
     def _report(self, frame: Frame, obs: Observation) -> None:
@@ -149,5 +172,14 @@ def annotate(frame: Frame, obs: Observation, landmarks: np.ndarray | None, key: 
         "key_frame": key,
         "face_id": obs.face_id if found else None,
         "faces": [{"id": d.id, "box": d.box} for d in obs.faces],
+        "repeat": False,
     })
+    return out
+
+
+def repeat_of(frame: Frame, previous: Frame) -> Frame:
+    """``frame`` (a repeated picture) with the tracker's metadata of ``previous``."""
+    out = frame.replace()
+    out.meta.update({k: previous.meta[k] for k in FACE_KEYS})
+    out.meta.update(key_frame=False, repeat=True)
     return out

@@ -46,6 +46,19 @@ def scene_cut(prev: np.ndarray | None, small: np.ndarray, threshold: float) -> b
     return prev is not None and float(np.abs(small.astype(np.int16) - prev).mean()) > threshold
 
 
+def repeats(prev: np.ndarray | None, gray: np.ndarray, tolerance: float, local: float = 24.0) -> bool:
+    """True when (H, W) uint8 ``gray`` repeats ``prev``. Both are shrunk 4x (which averages
+    away coding noise, not motion); a repeat changes by at most ``tolerance`` grey levels on
+    average and nowhere by more than ``local`` (a still scene where only the mouth moves is
+    not a repeat). Frame-rate conversion repeats pictures, and re-encoded they differ by
+    coding noise only: 0.02-0.37 levels on the shrunk frames of the footage in
+    ``shared/data/videos``, where consecutive distinct frames differ by 0.21 or more."""
+    if prev is None or prev.shape != gray.shape or tolerance <= 0:
+        return False
+    a, b = (cv2.resize(x, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA) for x in (prev, gray))
+    return cv2.norm(a, b, cv2.NORM_L1) <= tolerance * a.size and cv2.norm(a, b, cv2.NORM_INF) <= local
+
+
 class FaceTracker:
     """Stateful landmark tracker over consecutive frames (one call per frame, in order)."""
 

@@ -99,10 +99,19 @@ class Warper(DatabaseNode):
             frame = self._held.popleft()
             prev = out[-1] if out else getattr(self, "_last", None)
             nxt = self._held[0] if self._held else None
-            out.append(self._transfer(frame, prev, nxt))
-            self._last = frame
+            out.append(self._repeat(frame, prev) if frame.meta.get("repeat") and prev is not None else self._transfer(frame, prev, nxt))
+            self._last = out[-1]
         for c in [c for c in self._centres if self._held and c < self._held[0].index - 2 * self.props.wait]:
             del self._centres[c]
+        return out
+
+    @staticmethod
+    def _repeat(frame: Frame, prev: Frame) -> Frame:
+        """A repeated picture (the tracker's ``repeat``) gets the previous frame's transfer."""
+        out = frame.replace()
+        for key in ("reenacted_landmarks", "transfer"):
+            if key in prev.meta:
+                out.meta[key] = prev.meta[key]
         return out
 
     def _transfer(self, frame: Frame, prev: Frame | None, nxt: Frame | None) -> Frame:

@@ -110,6 +110,28 @@ def test_short_source_and_audio_kept_or_absent(tmp_path, audio):
     assert counts["video"] == 10 and (counts.get("audio", 0) > 0) == audio
 
 
+@pytest.mark.parametrize("tracker, still", [("", True), ("repeat_tolerance=0", False)])
+def test_a_repeated_target_frame_gives_a_repeated_output_frame(source, tracker, still):
+    """Frame-rate conversion repeats pictures; on a repeat the face must not move either
+    (with the repeat check off it does: the shape smoothing and the cross-dissolve go on)."""
+    frames = moving_clip(24, dx=3.0, dy=1.0)[0]
+    rng = np.random.default_rng(0)
+    repeated = [6, 7, 15]  # frame 7 repeats frame 6, which repeats 5
+    for i in repeated:  # with coding noise: one grey level on a tenth of the pixels
+        noise = rng.choice([-1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1], frames[i].image.shape)
+        frames[i] = frames[i].replace(image=np.clip(frames[i - 1].image.astype(np.int16) + noise, 0, 255).astype(np.uint8))
+    line = (f"listsrc ! tracker {tracker} ! features source={source} ! clusterer ! matcher source={source} "
+            f"! warper source={source} ! blender ! listsink")
+    out = run_graph(line, {"src": frames})["out"]
+    assert [f.index for f in out] == list(range(24))
+    assert [f.index for f in out if f.meta["repeat"]] == (repeated if still else [])
+    for i in repeated:
+        face = cv2.dilate(out[i].meta["transfer"]["seam"], np.ones((9, 9), np.uint8)) > 0
+        x0, y0, x1, y1 = out[i].meta["transfer"]["box"]
+        change = np.abs(out[i].image.astype(np.int16) - out[i - 1].image)[y0:y1, x0:x1][face].mean()
+        assert (change < 0.5) == still, f"frame {i}: mean change {change:.2f} inside the face"
+
+
 def test_frames_without_a_selection_pass_the_warper_and_blender_unchanged(source):
     """A face but no selection (say the matcher had nothing for it): no transfer, same image."""
     tracked = run_graph(f"decoder location={source} ! tracker ! listsink")["out"]

@@ -158,9 +158,9 @@ def test_bad_properties(line, message):
         launch_pipeline(line)
 
 
-def test_bidirectional_waits_at_most_max_key_gap_frames():
-    frames, _ = moving_clip(40, angle=0.0, scale=0.0)
-    node = Tracker(Tracker.Props(mode="bidirectional", max_key_gap=8, min_key_gap=2))
+def run_counting_held(props, frames):
+    """The tracker's output, and the most frames it held at once."""
+    node = Tracker(Tracker.Props(**props))
     node.in_caps = {"sink": caps_of(frames)}
     node.out_caps = node.configure(node.in_caps)
     node.start()
@@ -173,6 +173,12 @@ def test_bidirectional_waits_at_most_max_key_gap_frames():
         emitted += node.flush()
     finally:
         node.stop()
+    return emitted, held
+
+
+def test_bidirectional_waits_at_most_max_key_gap_frames():
+    frames, _ = moving_clip(40, angle=0.0, scale=0.0)
+    emitted, held = run_counting_held({"mode": "bidirectional", "max_key_gap": 8, "min_key_gap": 2}, frames)
     assert [f.index for f in emitted] == list(range(40))
     assert held <= 8
 
@@ -194,3 +200,48 @@ def test_detections_keep_their_frame_grid_when_frames_are_missing():
         if tracker.update(gray, f.image, f.index).detected:
             detected.append(f.index)
     assert detected == [0, 31, 60]
+
+
+def test_repeats_tell_coding_noise_from_motion():
+    from streamreen_face.tracking import repeats
+
+    rng = np.random.default_rng(1)
+    gray = cv2.cvtColor(portrait(), cv2.COLOR_RGB2GRAY)
+    coded = np.clip(gray + rng.choice([-1, 0, 0, 0, 0, 0, 0, 0, 0, 1], gray.shape), 0, 255).astype(np.uint8)
+    assert repeats(gray, coded, 0.15)
+    assert not repeats(gray, coded, 0.0)  # 0: off
+    assert not repeats(None, coded, 0.15) and not repeats(gray[:-4], coded, 0.15)
+    shifted = np.roll(gray, 1, axis=1)
+    assert not repeats(gray, shifted, 0.15)
+    mouth = gray.copy()  # a still scene where only a small patch changes: mean change below tolerance
+    mouth[300:312, 200:232] //= 2
+    assert np.abs(mouth.astype(np.int16) - gray).mean() < 0.15
+    assert not repeats(gray, mouth, 0.15)
+
+
+@pytest.mark.parametrize("mode", ["causal", "bidirectional"])
+def test_a_repeated_picture_keeps_the_previous_landmarks(mode):
+    frames, _ = moving_clip(20)
+    repeated = {4, 5, 12, 19}
+    for i in sorted(repeated):
+        frames[i] = frames[i].replace(image=frames[i - 1].image.copy())
+    out = run_node(Tracker, frames, {"mode": mode})
+    assert [f.index for f in out] == list(range(20))
+    assert {f.index for f in out if f.meta["repeat"]} == repeated
+    for i in repeated:
+        for key in ("landmarks", "landmarks_raw", "landmarks_causal", "face_box"):
+            np.testing.assert_array_equal(out[i].meta[key], out[i - 1].meta[key])
+        assert not out[i].meta["key_frame"]
+    moved = [np.abs(out[i].meta["landmarks"] - out[i - 1].meta["landmarks"]).max() for i in range(1, 20) if i not in repeated]
+    assert min(moved) > 0.5
+
+
+def test_repeats_count_towards_the_bidirectional_wait():
+    frames, _ = moving_clip(40, angle=0.0, scale=0.0)
+    for i in range(1, 40, 2):
+        frames[i] = frames[i].replace(image=frames[i - 1].image.copy())
+    # key_confidence 1: no key frame after the first, so only the wait bounds what is held
+    emitted, held = run_counting_held({"mode": "bidirectional", "max_key_gap": 8, "key_confidence": 1.0}, frames)
+    assert [f.index for f in emitted] == list(range(40))
+    assert sum(f.meta["repeat"] for f in emitted) == 20
+    assert 7 <= held <= 8  # without counting the repeats: 14
