@@ -7,7 +7,10 @@ correction, and detection on its own, per frame, on the 512x512 clips. Stability
 jitter (mean norm of the second temporal difference over the inter-ocular distance) with
 and without the correction, and the correlation of mouth opening (the issue's check that
 the landmarks still follow real motion) and of eye opening (mean of both eyes: blinks)
-between the two.
+between the two. Where the face's own motion sets the floor, two more columns show it: the
+jitter of the head's motion alone (each frame's affine image of the mean shape, from the
+landmarks carried by flow alone), and the jitter reduction of what is left once each track's
+head motion is taken out (expression and noise).
 Exits non-zero when a target is missed.
 """
 
@@ -23,6 +26,7 @@ import cv2
 import numpy as np
 
 from streamreen.testing import caps_of, run_node
+from streamreen_face.align import apply_affine, fit_affine
 from streamreen_face.backends import make_backend
 from streamreen_face.detection import HogDetector
 from streamreen_face.layout import expression_measures, jitter
@@ -45,10 +49,21 @@ def track(frames: list[Frame], props: dict) -> np.ndarray:
     return np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
 
 
-def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, float, int, float]:
+def head_motion(landmarks: np.ndarray) -> np.ndarray:
+    """(T, 68, 2): each frame's affine image of the track's mean shape (NaN frames stay NaN)."""
+    mean = np.nanmean(landmarks, 0)
+    out = np.full_like(landmarks, np.nan)
+    for i, lm in enumerate(landmarks):
+        if not np.isnan(lm[0, 0]):
+            out[i] = apply_affine(fit_affine(mean, lm), mean)
+    return out
+
+
+def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, float, int, float, float, float]:
     """Jitter of the fit and of the corrected landmarks, mouth- and eye-opening correlation
-    between them, key frames, and the floor: jitter of landmarks carried by flow alone (no fit)."""
-    floor = jitter(track(frames, {"mode": "causal", "flow_weight": 1.0, "inner_lip_weight": 1.0, "eyelid_weight": 1.0, "flow_tolerance": 1e3}))
+    between them, key frames, the floor (jitter of landmarks carried by flow alone, no fit),
+    the jitter of the head motion in that, and the reduction without the head motion."""
+    alone = track(frames, {"mode": "causal", "flow_weight": 1.0, "inner_lip_weight": 1.0, "eyelid_weight": 1.0, "flow_tolerance": 1e3})
     out = run_node(Tracker, frames, {"mode": mode})
     raw = np.array([f.meta["landmarks_raw"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
     cor = np.array([f.meta["landmarks"] if f.meta["face"] else np.full((68, 2), np.nan) for f in out])
@@ -57,7 +72,8 @@ def stability(frames: list[Frame], mode: str) -> tuple[float, float, float, floa
     corr = float(np.corrcoef(m_raw["mouth_open"], m_cor["mouth_open"])[0, 1])
     eyes = float(np.mean([np.corrcoef(m_raw[k], m_cor[k])[0, 1] for k in ("eye_open_right", "eye_open_left")]))
     keys = sum(f.meta["key_frame"] for f in out)
-    return jitter(raw), jitter(cor), corr, eyes, keys, floor
+    nonrigid = 1 - jitter(cor - head_motion(cor)) / jitter(raw - head_motion(raw))
+    return jitter(raw), jitter(cor), corr, eyes, keys, jitter(alone), jitter(head_motion(alone)), nonrigid
 
 
 def per_frame(frames: list[Frame], props: dict) -> float:
@@ -116,11 +132,13 @@ def main() -> int:
         print(f"  one detection (full size) {1e3 * s['detect']:.2f}; every 30 frames: {1e3 * s['detect'] / 30:.2f} amortized")
         ok &= 1 / s["landmarks"] >= 200 and 1 / s["causal"] >= 100 and 1 / s["bidirectional"] >= 100
     print(f"stability ({args.mode}):")
-    print(f"  {'clip':<8} {'jitter raw':>10} {'corrected':>10} {'reduction':>10} {'mouth corr':>10} {'eye corr':>9} {'keys':>5} {'flow alone':>10}")
+    print(f"  {'clip':<8} {'jitter raw':>10} {'corrected':>10} {'reduction':>10} {'mouth corr':>10} {'eye corr':>9} {'keys':>5} "
+          f"{'flow alone':>10} {'its head':>9} {'non-rigid red.':>14}")
     for name in args.clips:
-        jr, jc, corr, eyes, keys, floor = stability(decode(VIDEOS / name), args.mode)
+        jr, jc, corr, eyes, keys, floor, head, nonrigid = stability(decode(VIDEOS / name), args.mode)
         red = 1 - jc / jr
-        print(f"  {name:<8} {jr:>10.4f} {jc:>10.4f} {100 * red:>9.1f}% {corr:>10.3f} {eyes:>9.3f} {keys:>5} {floor:>10.4f}")
+        print(f"  {name:<8} {jr:>10.4f} {jc:>10.4f} {100 * red:>9.1f}% {corr:>10.3f} {eyes:>9.3f} {keys:>5} "
+              f"{floor:>10.4f} {head:>9.4f} {100 * nonrigid:>13.1f}%")
         ok &= red >= 0.30 and corr >= 0.95
     print("all targets met" if ok else "TARGET MISSED")
     return 0 if ok else 1
