@@ -15,7 +15,7 @@ from streamreen import Caps, Frame, Node, prop
 from .backends import backend_names, make_backend
 from .correction import CorrectionParams, Corrector
 from .detection import HogDetector
-from .tracking import FaceTracker, Observation, repeats
+from .tracking import FaceTracker, Observation, repeats, shrink
 
 FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "landmarks_causal", "face_box", "face_confidence", "key_frame", "face_id", "faces",
                        "repeat"})
@@ -109,20 +109,21 @@ class Tracker(Node):
             flow_preset=p.flow_preset, flow_size=p.flow_size, bidirectional=self._bidirectional)) if p.correct else None
         self._waiting: OrderedDict[int, tuple[Frame, Observation]] = OrderedDict()
         self._lost = False
-        self._anchor: tuple[int, np.ndarray] | None = None  # index and gray of the last frame that was not a repeat
+        self._anchor: tuple[int, np.ndarray] | None = None  # index and shrunk gray of the last frame that was not a repeat
         self._repeats: dict[int, list[Frame]] = {}  # repeats of a frame still waiting for its landmarks
         self._last: Frame | None = None  # the last frame emitted
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
         gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-        if self._anchor is not None and repeats(self._anchor[1], gray, self.props.repeat_tolerance):
+        small = shrink(gray) if self.props.repeat_tolerance > 0 else None
+        if self._anchor is not None and small is not None and repeats(self._anchor[1], small, self.props.repeat_tolerance):
             if self._anchor[0] not in self._waiting:
                 assert self._last is not None
                 return [self._remember(repeat_of(frame, self._last))]
             self._repeats.setdefault(self._anchor[0], []).append(frame)
             out = []
         else:
-            self._anchor = (frame.index, gray)
+            self._anchor = (frame.index, small) if small is not None else None
             obs = self._tracker.update(gray, frame.image, frame.index)
             self._report(frame, obs)
             if self._corrector is None:

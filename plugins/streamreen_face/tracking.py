@@ -41,22 +41,31 @@ def fit_confidence(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.exp(-((d / 0.05) ** 2)))
 
 
+def mean_change(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean absolute difference of two same-shape uint8 images, in grey levels."""
+    return float(cv2.norm(a, b, cv2.NORM_L1)) / a.size
+
+
 def scene_cut(prev: np.ndarray | None, small: np.ndarray, threshold: float) -> bool:
     """True when two (32, 32) thumbnails differ by more than ``threshold`` grey levels on average."""
-    return prev is not None and float(np.abs(small.astype(np.int16) - prev).mean()) > threshold
+    return prev is not None and mean_change(prev, small) > threshold
 
 
-def repeats(prev: np.ndarray | None, gray: np.ndarray, tolerance: float, local: float = 24.0) -> bool:
-    """True when (H, W) uint8 ``gray`` repeats ``prev``. Both are shrunk 4x (which averages
-    away coding noise, not motion); a repeat changes by at most ``tolerance`` grey levels on
-    average and nowhere by more than ``local`` (a still scene where only the mouth moves is
-    not a repeat). Frame-rate conversion repeats pictures, and re-encoded they differ by
-    coding noise only: 0.02-0.37 levels on the shrunk frames of the footage in
-    ``shared/data/videos``, where consecutive distinct frames differ by 0.21 or more."""
-    if prev is None or prev.shape != gray.shape or tolerance <= 0:
+def shrink(gray: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 shrunk 4x by area averaging, which averages away coding noise, not motion."""
+    return cv2.resize(gray, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
+
+
+def repeats(prev: np.ndarray | None, small: np.ndarray, tolerance: float, local: float = 24.0) -> bool:
+    """True when ``small`` repeats ``prev``, both frames gone through :func:`shrink`: a
+    mean change of at most ``tolerance`` grey levels and nowhere more than ``local`` (a still
+    scene where only the mouth moves is not a repeat). Frame-rate conversion repeats
+    pictures, and re-encoded they differ by coding noise only: 0.02-0.37 levels on the shrunk
+    frames of the footage in ``shared/data/videos``, where consecutive distinct frames differ
+    by 0.21 or more."""
+    if prev is None or prev.shape != small.shape or tolerance <= 0:
         return False
-    a, b = (cv2.resize(x, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA) for x in (prev, gray))
-    return cv2.norm(a, b, cv2.NORM_L1) <= tolerance * a.size and cv2.norm(a, b, cv2.NORM_INF) <= local
+    return mean_change(prev, small) <= tolerance and cv2.norm(prev, small, cv2.NORM_INF) <= local
 
 
 class FaceTracker:

@@ -203,20 +203,20 @@ def test_detections_keep_their_frame_grid_when_frames_are_missing():
 
 
 def test_repeats_tell_coding_noise_from_motion():
-    from streamreen_face.tracking import repeats
+    from streamreen_face.tracking import repeats, shrink
 
     rng = np.random.default_rng(1)
     gray = cv2.cvtColor(portrait(), cv2.COLOR_RGB2GRAY)
     coded = np.clip(gray + rng.choice([-1, 0, 0, 0, 0, 0, 0, 0, 0, 1], gray.shape), 0, 255).astype(np.uint8)
-    assert repeats(gray, coded, 0.15)
-    assert not repeats(gray, coded, 0.0)  # 0: off
-    assert not repeats(None, coded, 0.15) and not repeats(gray[:-4], coded, 0.15)
+    assert repeats(shrink(gray), shrink(coded), 0.15)
+    assert not repeats(shrink(gray), shrink(coded), 0.0)  # 0: off
+    assert not repeats(None, shrink(coded), 0.15) and not repeats(shrink(gray[:-4]), shrink(coded), 0.15)
     shifted = np.roll(gray, 1, axis=1)
-    assert not repeats(gray, shifted, 0.15)
+    assert not repeats(shrink(gray), shrink(shifted), 0.15)
     mouth = gray.copy()  # a still scene where only a small patch changes: mean change below tolerance
     mouth[300:312, 200:232] //= 2
     assert np.abs(mouth.astype(np.int16) - gray).mean() < 0.15
-    assert not repeats(gray, mouth, 0.15)
+    assert not repeats(shrink(gray), shrink(mouth), 0.15)
 
 
 @pytest.mark.parametrize("mode", ["causal", "bidirectional"])
