@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 
+import av
 import cv2
 import numpy as np
 
@@ -42,18 +43,19 @@ def by_speed(target: list[np.ndarray], output: list[np.ndarray], landmarks) -> n
     """(n, 5) rows of speed, target gradient along and across the motion, result's along and
     across, one per frame with a face and both neighbours."""
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    target_grey = [grey(im) for im in target]
     rows = []
     for i in range(1, len(target) - 1):
         if landmarks[i] is None:
             continue
         inner = hull(landmarks[i][17:68], target[i].shape[:2])
-        v = (flow.calc(grey(target[i + 1]), grey(target[i - 1]), None) / 2)[inner].mean(0)
+        v = (flow.calc(target_grey[i + 1], target_grey[i - 1], None) / 2)[inner].mean(0)
         speed = float(np.linalg.norm(v))
         along = v / max(speed, 1e-9)
         across = np.array([-along[1], along[0]])
         row = [speed]
-        for im in (target[i], output[i]):
-            gx, gy = gradients(grey(im))
+        for im in (target_grey[i], grey(output[i])):
+            gx, gy = gradients(im)
             row += [float(np.abs(gx * d[0] + gy * d[1])[inner].mean()) for d in (along, across)]
         rows.append(row)
     return np.array(rows).reshape(-1, 5)
@@ -80,10 +82,15 @@ def main() -> None:
     ap.add_argument("--target", required=True)
     ap.add_argument("--output", required=True)
     args = ap.parse_args()
-    target, output = decode(args.target), decode(args.output)
+    try:
+        target, output = decode(args.target), decode(args.output)
+    except av.error.FFmpegError as exc:
+        raise SystemExit(f"error: {exc.filename or ''}: {exc.strerror or exc}") from None
     if len(target) != len(output):
         raise SystemExit(f"error: {args.target} has {len(target)} frames, {args.output} {len(output)}")
     landmarks = track(target)
+    if sum(lm is not None for lm in landmarks[1:-1]) == 0:
+        raise SystemExit(f"error: no face in {args.target} between its first and last frame")
     rows = by_speed(target, output, landmarks)
     print(f"face speed: mean {rows[:, 0].mean():.1f} px a frame over {len(rows)} frames")
     print("speed px/frame | frames | target along across | result along across | result/target")
