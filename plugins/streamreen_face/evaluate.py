@@ -69,7 +69,8 @@ class Embedder:
             x0, y0 = lm.min(0)
             x1, y1 = lm.max(0)
             shape = self._predictor(im, self._dlib.rectangle(int(x0), int(y0), int(x1), int(y1)))
-            vectors.append(np.array(self._net.compute_face_descriptor(im, shape)))
+            # PyAV pads rows (a 720-wide frame has 2304-byte rows); the ResNet takes only contiguous images
+            vectors.append(np.array(self._net.compute_face_descriptor(np.ascontiguousarray(im), shape)))
         return np.mean(vectors, 0) if vectors else None
 
 

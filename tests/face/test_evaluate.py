@@ -29,6 +29,19 @@ def test_a_video_against_itself(clip):
     assert math.isnan(figures["identity_transfer"])  # d(T, S) = 0: undefined, not a number made up
 
 
+def test_a_width_whose_rows_pyav_pads(tmp_path):
+    # 480 px of RGB is 1440 bytes, which PyAV pads to 1536: the decoded frames are not
+    # contiguous, and dlib's face-recognition ResNet refuses such arrays
+    frames, _ = moving_clip(4, dx=1.0)
+    path = write_video(tmp_path / "w480.mp4", [f.image[:, 32:] for f in frames])
+    import av
+
+    with av.open(str(path)) as c:
+        assert not next(c.decode(video=0)).to_ndarray(format="rgb24").flags["C_CONTIGUOUS"]
+    figures = evaluate(path, path, path)
+    assert figures["face_rate"] == 1.0 and figures["expr_corr"] == pytest.approx(1.0)
+
+
 def test_outside_psnr_ignores_the_face_only():
     rng = np.random.default_rng(0)
     t = [rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)]
