@@ -75,13 +75,12 @@ class Identities:
         self._known.clear()
 
 
-def choose(detections: list[Detection], policy: str, shape: tuple[int, int], track_id: int | None = None) -> Detection | None:
-    """The face to follow: ``largest``, ``central`` (nearest the image centre) or ``id``."""
-    if not detections:
-        return None
+def rank(detections: list[Detection], policy: str, shape: tuple[int, int], track_id: int | None = None) -> list[Detection]:
+    """The faces to follow, best first: ``largest``, ``central`` (nearest the image centre),
+    or ``id`` (only the face with ``track_id``)."""
     if policy == "id":
-        return next((d for d in detections if d.id == track_id), None)
+        return [d for d in detections if d.id == track_id]
     if policy == "central":
         centre = np.array([shape[1] / 2, shape[0] / 2])
-        return min(detections, key=lambda d: float(np.linalg.norm((d.box[:2] + d.box[2:]) / 2 - centre)))
-    return max(detections, key=lambda d: float((d.box[2] - d.box[0]) * (d.box[3] - d.box[1])))
+        return sorted(detections, key=lambda d: float(np.linalg.norm((d.box[:2] + d.box[2:]) / 2 - centre)))
+    return sorted(detections, key=lambda d: -float((d.box[2] - d.box[0]) * (d.box[3] - d.box[1])))

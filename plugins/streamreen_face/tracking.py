@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from .backends import LandmarkBackend
-from .detection import Detection, HogDetector, Identities, choose
+from .detection import Detection, HogDetector, Identities, rank
 from .layout import box_of, inter_ocular, iou
 
 
@@ -109,16 +109,33 @@ class FaceTracker:
         b = self.backend.fit(gray, rgb, np.concatenate([c - half, c + half]).astype(np.float32))
         return a, fit_confidence(a, b)
 
-    def _detect(self, gray: np.ndarray, continuing: bool, index: int) -> Detection | None:
+    def _detect(self, gray: np.ndarray, continuing: bool, index: int) -> list[Detection]:
+        """Detect faces; the candidates to fit, best first: the one overlapping the face
+        followed so far most, then the rest in the ``select`` policy's order."""
         self._attempt_slot = index // self.lost_detect_every
         self._detect_slot = index // self.redetect_every
         self._faces = self.identities.assign(self.detector.detect(gray))
+        ranked = rank(self._faces, self.select, gray.shape, self.track_id)
         if continuing and self._landmarks is not None and self.select != "id":
             target = box_of(self._landmarks)
             overlapping = [d for d in self._faces if iou(d.box, target) > 0.2]
             if overlapping:
-                return max(overlapping, key=lambda d: iou(d.box, target))
-        return choose(self._faces, self.select, gray.shape, self.track_id)
+                first = max(overlapping, key=lambda d: iou(d.box, target))
+                ranked = [first] + [d for d in ranked if d is not first]
+        return ranked
+
+    def _fit_first(self, gray: np.ndarray, rgb: np.ndarray, candidates: list[Detection]) -> tuple[Detection, np.ndarray, float]:
+        """The first candidate whose fit is confident (a detection the landmark model
+        rejects, such as a false one larger than the real face, gives way to the next); if
+        none is, the first with its fit."""
+        first = None
+        for detection in candidates:
+            landmarks, confidence = self._fit(gray, rgb, detection.box)
+            if confidence >= self.min_confidence:
+                return detection, landmarks, confidence
+            first = first or (detection, landmarks, confidence)
+        assert first is not None
+        return first
 
     def _lose(self, obs: Observation) -> Observation:
         self._landmarks = None
@@ -145,22 +162,21 @@ class FaceTracker:
             return self._lose(obs)
         detection = None
         if not tracking or index // self.redetect_every != self._detect_slot:
-            detection = self._detect(gray, tracking, index)
+            candidates = self._detect(gray, tracking, index)
             obs.detected = True
-            if detection is None:
+            if not candidates:
                 return self._lose(obs)
-        if detection is not None:
-            landmarks, confidence = self._fit(gray, rgb, detection.box)
+            detection, landmarks, confidence = self._fit_first(gray, rgb, candidates)
             new_track = not tracking or detection.id != self._face_id
         else:
             landmarks, confidence = self._fit(gray, rgb, self._init_box(self._landmarks))
             new_track = False
             if confidence < self.min_confidence:
-                detection = self._detect(gray, True, index)
+                candidates = self._detect(gray, True, index)
                 obs.detected = True
-                if detection is None:
+                if not candidates:
                     return self._lose(obs)
-                landmarks, confidence = self._fit(gray, rgb, detection.box)
+                detection, landmarks, confidence = self._fit_first(gray, rgb, candidates)
                 new_track = detection.id != self._face_id
         if confidence < self.min_confidence:
             obs.confidence = confidence

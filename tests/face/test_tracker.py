@@ -121,6 +121,19 @@ def test_two_faces_follow_one_and_report_both(select, side):
     assert len({f.meta["face_id"] for f in out}) == 1
 
 
+def test_a_false_detection_larger_than_the_face_gives_way():
+    # 32 px of repeated edge to the right of the astronaut: dlib's detector also reports a
+    # box, larger than her face, over her suit (score 0.07 against 1.49); its landmark fit
+    # is not confident, so the real face is followed
+    image = np.ascontiguousarray(np.pad(portrait(), ((0, 0), (0, 32), (0, 0)), mode="edge"))
+    out = run_node(Tracker, frames_of([image] * 3), {"mode": "causal", "correct": False})
+    boxes = [d["box"] for d in out[0].meta["faces"]]
+    assert len(boxes) == 2 and max(b[1] for b in boxes) > 300
+    for f in out:
+        assert f.meta["face"] and f.meta["face_box"][1] < 150
+        assert np.abs(f.meta["landmarks"].mean(0) - (222, 128)).max() < 15
+
+
 def test_select_by_id():
     canvas = two_faces()
     first = run_node(Tracker, frames_of([canvas] * 2), {"mode": "causal"})
