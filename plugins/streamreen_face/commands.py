@@ -84,10 +84,13 @@ def print_figures(figures: dict) -> None:
         print(f"{key:<18} {text}")
 
 
-def write_sheet(target: str, output: str, path: str, source: str | None = None, report: str | None = None, rows: int = 5) -> None:
-    """Evenly spaced frames: target, selected source (with a report), result."""
-    from .evaluate import decode, read_report
-    from .sheet import contact_sheet
+def write_sheet(target: str, output: str, path: str, source: str | None = None, report: str | None = None, rows: int = 5) -> list[str]:
+    """Evenly spaced frames: target, selected source (with a report), result. Where the
+    target's faces are small (under a quarter of the frame's height) the target is shown
+    whole and the faces cropped: target face, selected source face, result face. Returns
+    the column titles."""
+    from .evaluate import decode, read_report, track
+    from .sheet import contact_sheet, face_crop, small_faces
 
     t, o = decode(target), decode(output)
     n = min(len(t), len(o))
@@ -99,15 +102,27 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
             for i in range(c["start"], c["end"] + 1):
                 selected[i] = c["source_frame"]
         s_frames = decode(source)
-    lines, titles = [], ["target", "selected source", "result"] if s_frames else ["target", "result"]
-    for i in picks:
-        line = [t[i]]
+    targets = [t[i] for i in picks]
+    chosen = [s_frames[k] if k is not None and k < len(s_frames) else None for k in (selected.get(int(i)) for i in picks)]
+    results = [o[i] for i in picks]
+    faces = track(targets)
+    zoom = small_faces(faces, t[0].shape[0])
+    if zoom:
+        found = [im for im in chosen if im is not None]
+        chosen_faces = dict(zip(map(id, found), track(found)))
+        chosen = [None if im is None else face_crop(im, chosen_faces[id(im)]) for im in chosen]
+        results = [face_crop(im, lm) for im, lm in zip(results, faces)]
+    titles = (["target"] + ["target face"] * zoom + ["selected source"] * bool(s_frames)
+              + ["result face" if zoom else "result"])
+    lines = []
+    for k, image in enumerate(targets):
+        line = [image] + [face_crop(image, faces[k])] * zoom
         if s_frames:
-            k = selected.get(int(i))
-            line.append(s_frames[k] if k is not None and k < len(s_frames) else np.full_like(t[i], 128))
-        line.append(o[i])
+            line.append(chosen[k] if chosen[k] is not None else np.full_like(line[-1], 128))
+        line.append(results[k])
         lines.append(line)
     cv2.imwrite(path, cv2.cvtColor(contact_sheet(lines, titles), cv2.COLOR_RGB2BGR))
+    return titles
 
 
 def write_video(path: Path, frames: list[np.ndarray], fps: int, tone: float | None = None) -> None:

@@ -5,6 +5,28 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+ZOOM_BELOW = 0.25  # a face under a quarter of the frame's height is shown cropped as well
+
+
+def face_crop(image: np.ndarray, landmarks: np.ndarray | None, grow: float = 0.6) -> np.ndarray:
+    """The square around a face: the (68, 2) landmarks' box, its longer side grown by
+    ``grow`` on each side, clipped to the (H, W, 3) image; the whole image without landmarks."""
+    if landmarks is None:
+        return image
+    lo, hi = landmarks.min(0), landmarks.max(0)
+    centre, half = (lo + hi) / 2, float((hi - lo).max()) * (0.5 + grow)
+    h, w = image.shape[:2]
+    x0, y0 = np.maximum(np.floor(centre - half), 0).astype(int)
+    x1, y1 = np.ceil(centre + half).astype(int)
+    return image[y0 : min(y1, h), x0 : min(x1, w)]
+
+
+def small_faces(landmarks: list[np.ndarray | None], height: int) -> bool:
+    """Whether the faces found, (68, 2) landmarks each, are mostly under ZOOM_BELOW of the
+    frame ``height``."""
+    sizes = [float(np.ptp(lm[:, 1])) for lm in landmarks if lm is not None]
+    return bool(sizes) and float(np.median(sizes)) < ZOOM_BELOW * height
+
 
 def contact_sheet(rows: list[list[np.ndarray]], titles: list[str], *, height: int = 200, gap: int = 4) -> np.ndarray:
     """One (H, W, 3) uint8 RGB image: each row's images scaled to ``height`` px high, a title

@@ -3,13 +3,16 @@
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from conftest import run_cli
-from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr
+from streamreen_face.commands import write_sheet
+from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr, track
+from streamreen_face.sheet import face_crop, small_faces
 
-from .synthetic import moving_clip, write_video
+from .synthetic import moving_clip, portrait, portrait_landmarks, write_video
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +43,27 @@ def test_a_width_whose_rows_pyav_pads(tmp_path):
         assert not next(c.decode(video=0)).to_ndarray(format="rgb24").flags["C_CONTIGUOUS"]
     figures = evaluate(path, path, path)
     assert figures["face_rate"] == 1.0 and figures["expr_corr"] == pytest.approx(1.0)
+
+
+def test_face_crop_and_when_faces_count_as_small():
+    image = np.zeros((1000, 800, 3), np.uint8)
+    lm = portrait_landmarks()  # spans about 95 px (x 180-270, y 85-180)
+    crop = face_crop(image, lm)
+    side = 2.2 * float(np.ptp(lm, 0).max())
+    assert abs(crop.shape[0] - side) <= 2 and abs(crop.shape[1] - side) <= 2
+    assert face_crop(image, lm + (-150, 0)).shape[1] < crop.shape[1]  # clipped at the left edge
+    assert face_crop(image, None) is image
+    assert small_faces([lm, None, lm], 512) and not small_faces([lm * 2], 512) and not small_faces([None], 512)
+
+
+def test_sheet_crops_small_faces_only(clip, tmp_path):
+    # the astronaut's face spans a fifth of her 512 px picture: cropped as well
+    assert write_sheet(clip, clip, str(tmp_path / "small.png")) == ["target", "target face", "result face"]
+    big = [cv2.resize(portrait()[40:240, 120:330], (420, 400)) for _ in range(3)]
+    path = write_video(tmp_path / "big.mp4", big)
+    assert np.ptp(track(big[:1])[0][:, 1]) > 150  # found, and nearly half the height
+    assert write_sheet(path, path, str(tmp_path / "big.png")) == ["target", "result"]
+    assert cv2.imread(str(tmp_path / "small.png")).shape[1] > cv2.imread(str(tmp_path / "big.png")).shape[1]
 
 
 def test_outside_psnr_ignores_the_face_only():
