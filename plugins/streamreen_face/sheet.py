@@ -16,8 +16,8 @@ def face_crop(image: np.ndarray, landmarks: np.ndarray | None, grow: float = 0.6
     lo, hi = landmarks.min(0), landmarks.max(0)
     centre, half = (lo + hi) / 2, float((hi - lo).max()) * (0.5 + grow)
     h, w = image.shape[:2]
-    x0, y0 = np.maximum(np.floor(centre - half), 0).astype(int)
-    x1, y1 = np.ceil(centre + half).astype(int)
+    x0, y0 = np.clip(np.floor(centre - half), 0, (w - 1, h - 1)).astype(int)
+    x1, y1 = np.maximum(np.ceil(centre + half).astype(int), (x0 + 1, y0 + 1))
     return image[y0 : min(y1, h), x0 : min(x1, w)]
 
 

@@ -110,8 +110,9 @@ class FaceTracker:
         return a, fit_confidence(a, b)
 
     def _detect(self, gray: np.ndarray, continuing: bool, index: int) -> list[Detection]:
-        """Detect faces; the candidates to fit, best first: the one overlapping the face
-        followed so far most, then the rest in the ``select`` policy's order."""
+        """Detect faces; the candidates to fit, best first: while a face is followed, the
+        detection overlapping it most (only it: the track does not jump to another face
+        when its own fit fails), else all in the ``select`` policy's order."""
         self._attempt_slot = index // self.lost_detect_every
         self._detect_slot = index // self.redetect_every
         self._faces = self.identities.assign(self.detector.detect(gray))
@@ -120,8 +121,7 @@ class FaceTracker:
             target = box_of(self._landmarks)
             overlapping = [d for d in self._faces if iou(d.box, target) > 0.2]
             if overlapping:
-                first = max(overlapping, key=lambda d: iou(d.box, target))
-                ranked = [first] + [d for d in ranked if d is not first]
+                return [max(overlapping, key=lambda d: iou(d.box, target))]
         return ranked
 
     def _fit_first(self, gray: np.ndarray, rgb: np.ndarray, candidates: list[Detection]) -> tuple[Detection, np.ndarray, float]:

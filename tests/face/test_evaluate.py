@@ -53,6 +53,7 @@ def test_face_crop_and_when_faces_count_as_small():
     assert abs(crop.shape[0] - side) <= 2 and abs(crop.shape[1] - side) <= 2
     assert face_crop(image, lm + (-150, 0)).shape[1] < crop.shape[1]  # clipped at the left edge
     assert face_crop(image, None) is image
+    assert face_crop(image, lm + (2000, 0)).shape[:2] == (crop.shape[0], 1)  # landmarks off the picture: not empty
     assert small_faces([lm, None, lm], 512) and not small_faces([lm * 2], 512) and not small_faces([None], 512)
 
 
