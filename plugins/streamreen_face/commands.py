@@ -34,7 +34,7 @@ def setup(subparsers) -> None:
     p.add_argument("--output", required=True, help="the reenacted video")
     p.add_argument("--report", help="the matcher's JSON report (adds mismatch, and the selected source in the sheet)")
     p.add_argument("--json", help="also write the figures here")
-    p.add_argument("--sheet", help="write a contact sheet PNG of evenly spaced frames: target, selected source, result")
+    p.add_argument("--sheet", help="write a contact sheet PNG of evenly spaced frames: target, selected source, result (faces cropped where they are small)")
     p.set_defaults(handler=evaluate_command)
 
 
