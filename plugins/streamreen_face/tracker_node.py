@@ -124,7 +124,7 @@ class Tracker(Node):
             out = []
         else:
             self._anchor = (frame.index, small) if small is not None else None
-            obs = self._tracker.update(gray, frame.image, frame.index)
+            obs = self._tracker.update(gray, frame.image, frame.index, small)
             self._report(frame, obs)
             if self._corrector is None:
                 return [self._remember(annotate(frame, obs, obs.landmarks, False, obs.landmarks))]

@@ -9,7 +9,7 @@ from streamreen import PipelineError, launch_pipeline
 from streamreen.testing import caps_of, make_node, run_node
 from streamreen_face.layout import inter_ocular, jitter
 from streamreen_face.tracker_node import FACE_KEYS, Tracker
-from streamreen_face.tracking import fit_confidence
+from streamreen_face.tracking import fit_confidence, shrink, thumbnail
 
 from .synthetic import apply, frames_of, moving_clip, portrait
 
@@ -132,6 +132,13 @@ def test_a_false_detection_larger_than_the_face_gives_way():
     for f in out:
         assert f.meta["face"] and f.meta["face_box"][1] < 150
         assert np.abs(f.meta["landmarks"].mean(0) - (222, 128)).max() < 15
+
+
+def test_the_scene_cut_thumbnail_from_the_shrunk_frame():
+    gray = cv2.cvtColor(cv2.resize(portrait(), (1280, 720)), cv2.COLOR_RGB2GRAY)
+    direct = cv2.resize(gray, (32, 32), interpolation=cv2.INTER_AREA).astype(np.float32)
+    thumb = thumbnail(shrink(gray))
+    assert thumb.shape == (32, 32) and np.abs(thumb - direct).mean() < 1.0  # cut threshold: 30
 
 
 def test_select_by_id():
