@@ -88,6 +88,8 @@ def main() -> None:
         raise SystemExit(f"error: {exc.filename or ''}: {exc.strerror or exc}") from None
     if len(target) != len(output):
         raise SystemExit(f"error: {args.target} has {len(target)} frames, {args.output} {len(output)}")
+    if target and target[0].shape != output[0].shape:
+        raise SystemExit(f"error: {args.target} is {target[0].shape[1]}x{target[0].shape[0]}, {args.output} {output[0].shape[1]}x{output[0].shape[0]}")
     landmarks = track(target)
     if sum(lm is not None for lm in landmarks[1:-1]) == 0:
         raise SystemExit(f"error: no face in {args.target} between its first and last frame")

@@ -36,6 +36,15 @@ def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
         return [f.to_ndarray(format="rgb24") for i, f in enumerate(c.decode(video=0)) if i % every == 0]
 
 
+def frame_size(path: str | Path) -> tuple[int, int]:
+    """(width, height) of a video's first video stream, from its header."""
+    with av.open(str(path)) as c:
+        if not c.streams.video:
+            raise ValueError(f"{path}: no video stream")
+        stream = c.streams.video[0]
+        return stream.width, stream.height
+
+
 def track(frames: list[np.ndarray]) -> list[np.ndarray | None]:
     """dlib landmarks (68, 2) per frame (None without a face): a fit on every frame, no flow
     correction, repeated pictures fitted again."""
@@ -143,6 +152,10 @@ def mismatch_rate(report: dict[str, Any]) -> float:
 
 def evaluate(source: str | Path, target: str | Path, output: str | Path, report: str | Path | None = None) -> dict[str, Any]:
     """Every figure of the module doc as a dict (NaN where it cannot be measured)."""
+    sizes = {name: frame_size(path) for name, path in (("target", target), ("output", output))}
+    if sizes["target"] != sizes["output"]:
+        (tw, th), (ow, oh) = sizes["target"], sizes["output"]
+        raise ValueError(f"the output is {ow}x{oh} and the target {tw}x{th}: a reenactment keeps its target's size")
     t_frames, o_frames = decode(target), decode(output)
     n = min(len(t_frames), len(o_frames))
     t_frames, o_frames = t_frames[:n], o_frames[:n]

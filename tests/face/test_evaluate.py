@@ -96,6 +96,14 @@ def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
     assert "expr_corr" in r.stdout
 
 
+def test_eval_refuses_an_output_of_another_size(clip, tmp_path):
+    frames, _ = moving_clip(3)
+    other = write_video(tmp_path / "other.mp4", [f.image[:480] for f in frames])
+    r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(other))
+    assert r.returncode == 1 and "the output is 512x480 and the target 512x512" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
 def test_eval_on_a_file_that_is_not_a_video(clip, tmp_path):
     bad = tmp_path / "notes.mp4"
     bad.write_text("not a video")
