@@ -46,13 +46,23 @@ def _check_inputs(paths: dict[str, str | None]) -> str | None:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    from streamreen import MediaError
+    from streamreen import MediaError, check_output_folder
 
     from .evaluate import evaluate, read_report
 
     problem = _check_inputs({"source": args.source, "target": args.target, "output": args.output, "report": args.report})
     if problem:
         print(f"error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+    for name in ("json", "sheet"):
+        try:
+            if getattr(args, name):
+                check_output_folder(getattr(args, name), f"--{name}")
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+    if args.sheet and not cv2.haveImageWriter(args.sheet):
+        print(f"error: --sheet: OpenCV writes no image of this type: {args.sheet} (use .png or .jpg)", file=sys.stderr)
         return EXIT_USAGE
     if args.report:
         try:
@@ -121,7 +131,8 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
             line.append(chosen[k] if chosen[k] is not None else np.full_like(line[-1], 128))
         line.append(results[k])
         lines.append(line)
-    cv2.imwrite(path, cv2.cvtColor(contact_sheet(lines, titles), cv2.COLOR_RGB2BGR))
+    if not cv2.haveImageWriter(path) or not cv2.imwrite(path, cv2.cvtColor(contact_sheet(lines, titles), cv2.COLOR_RGB2BGR)):
+        raise OSError(f"cannot write the contact sheet {path} (a .png or .jpg name in a writable folder?)")
     return titles
 
 

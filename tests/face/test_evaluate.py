@@ -96,6 +96,16 @@ def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
     assert "expr_corr" in r.stdout
 
 
+def test_eval_checks_where_it_writes_before_measuring(clip, tmp_path):
+    for flag in ("--json", "--sheet"):
+        r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), flag, str(tmp_path / "no" / "f"))
+        assert r.returncode == 2 and f"{flag} folder does not exist" in r.stderr and "expr_corr" not in r.stdout
+    r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--sheet", str(tmp_path / "s.txt"))
+    assert r.returncode == 2 and "use .png or .jpg" in r.stderr and "expr_corr" not in r.stdout
+    with pytest.raises(OSError, match="cannot write the contact sheet"):
+        write_sheet(clip, clip, str(tmp_path / "sheet.unknown"))
+
+
 def test_eval_refuses_an_output_of_another_size(clip, tmp_path):
     frames, _ = moving_clip(3)
     other = write_video(tmp_path / "other.mp4", [f.image[:480] for f in frames])
