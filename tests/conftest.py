@@ -28,12 +28,16 @@ def footage(name: str) -> Path:
     return path
 
 
-def make_clip(path: Path, frames: int = 30, width: int = 64, height: int = 48, fps: int = 30, audio: bool = False) -> Path:
-    """Write a small H.264 MP4 whose frame i has mean brightness 4*i (mod 256), optionally
-    with a 440 Hz AAC tone."""
+def make_clip(path: Path, frames: int = 30, width: int = 64, height: int = 48, fps: int = 30, audio: bool = False,
+              rotation: int = 0) -> Path:
+    """Write a small H.264 MP4 whose frame i has mean brightness 4*i (mod 256) and a red top
+    left corner, optionally with a 440 Hz AAC tone and a display rotation (degrees
+    counter-clockwise, as phones store portrait video)."""
     with av.open(str(path), "w") as out:
         video = out.add_stream("libx264", rate=fps, options={"preset": "ultrafast", "crf": "10"})
         video.width, video.height, video.pix_fmt = width, height, "yuv420p"
+        if rotation:
+            video.set_display_rotation(rotation)
         sound = None
         if audio:
             sound = out.add_stream("aac", rate=44100)

@@ -32,6 +32,21 @@ def test_decoder_caps_describe_the_stream(clip_with_audio):
     assert caps.extra["frames"] == 30 and caps.extra["audio"] == str(clip_with_audio)
 
 
+@pytest.mark.parametrize("rotation, shape, red", [(-90, (64, 48), (0, -1)), (90, (64, 48), (-1, 0)), (180, (48, 64), (-1, -1))])
+def test_decoder_turns_frames_upright_by_the_display_rotation(tmp_path, rotation, shape, red):
+    # stored 64x48 with a red top-left corner; -90 (a phone held upright) is shown turned a
+    # quarter clockwise, so the corner is at the top right
+    path = make_clip(tmp_path / "phone.mp4", frames=3, rotation=rotation)
+    graph = launch_pipeline(f"decoder location={path} ! nullsink")
+    caps = graph.nodes["decoder0"].out_caps
+    assert (caps.height, caps.width) == shape
+    out = run_graph(f"decoder location={path} ! listsink", {})["out"]
+    image = out[0].image
+    assert image.shape == shape + (3,) and image.flags["C_CONTIGUOUS"]
+    corner = image[:12, -12:] if red == (0, -1) else image[-12:, :12] if red == (-1, 0) else image[-12:, -12:]
+    assert corner[..., 0].mean() > 200 and corner[..., 2].mean() < 60
+
+
 def test_decoder_loops_with_increasing_pts(clip):
     out = run_graph(f"decoder location={clip} loop=3 ! listsink", {})["out"]
     assert len(out) == 90

@@ -31,18 +31,25 @@ EMBED_FRAMES = 40
 
 
 def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
-    """Every ``every``-th frame of a video as (H, W, 3) uint8 RGB."""
+    """Every ``every``-th frame of a video as (H, W, 3) uint8 RGB, upright as the decoder
+    node gives them."""
+    from streamreen_io import upright
+
     with av.open(str(path)) as c:
-        return [f.to_ndarray(format="rgb24") for i, f in enumerate(c.decode(video=0)) if i % every == 0]
+        return [upright(f) for i, f in enumerate(c.decode(video=0)) if i % every == 0]
 
 
 def frame_size(path: str | Path) -> tuple[int, int]:
-    """(width, height) of a video's first video stream, from its header."""
+    """(width, height) of a video's first frame, upright."""
+    from streamreen_io import upright
+
     with av.open(str(path)) as c:
         if not c.streams.video:
             raise ValueError(f"{path}: no video stream")
-        stream = c.streams.video[0]
-        return stream.width, stream.height
+        for frame in c.decode(video=0):
+            h, w = upright(frame).shape[:2]
+            return w, h
+    raise ValueError(f"{path}: no video frame")
 
 
 def track(frames: list[np.ndarray]) -> list[np.ndarray | None]:

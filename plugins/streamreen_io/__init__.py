@@ -13,11 +13,12 @@ from .encoder import Encoder, UdpSink
 from .files import ImageSink, MetaSink, NullSink
 from .sidebyside import SideBySide
 from .testsrc import TestSrc
+from ._media import upright
 from .webcam import Webcam
 
 NODES = (Decoder, Webcam, TestSrc, Encoder, UdpSink, ImageSink, MetaSink, NullSink, Identity, Tee, Queue, SideBySide)
 
-__all__ = ["NODES", "register"]
+__all__ = ["NODES", "register", "upright"]
 
 
 def register(registry: Registry) -> None:

@@ -39,6 +39,22 @@ def open_input(location: str, **options: Any) -> av.container.InputContainer:
     return container
 
 
+def quarter_turns(rotation: float) -> int:
+    """Counter-clockwise quarter turns (0-3) that show a picture upright, from its display
+    rotation in degrees counter-clockwise (PyAV's ``VideoFrame.rotation``), to the nearest
+    quarter."""
+    return int(round(rotation / 90.0)) % 4
+
+
+def upright(frame: av.VideoFrame) -> np.ndarray:
+    """(H, W, 3) uint8 RGB of a decoded frame as it is meant to be shown: phones store
+    portrait video sideways with a display rotation, which players apply. Mirroring in the
+    display matrix is not applied."""
+    image = frame.to_ndarray(format="rgb24")
+    turns = quarter_turns(frame.rotation)
+    return np.ascontiguousarray(np.rot90(image, turns)) if turns else image
+
+
 def output_format(location: str) -> str:
     """The container format for an output file name; ValueError for unknown extensions."""
     suffix = Path(location).suffix.lower()

@@ -12,7 +12,7 @@ import av
 
 from streamreen import Caps, Frame, MediaError, Node, prop
 
-from ._media import open_input
+from ._media import is_url, open_input, quarter_turns, upright
 
 
 @dataclass
@@ -26,7 +26,8 @@ class DecoderProps:
 class Decoder(Node):
     """Decode video frames from a file or URL (PyAV), with their real timestamps.
 
-    Frames are RGB with the stream's pts and time base. When the file has audio and is played
+    Frames are RGB with the stream's pts and time base, turned upright as the file's display
+    rotation says (portrait phone video). When the file has audio and is played
     once, downstream encoders can mux that audio through unchanged. A stream that is cut short
     or corrupt part-way ends with a warning after the last good frame.
     """
@@ -57,7 +58,10 @@ class Decoder(Node):
             extra = {"frames": frames, "live": p.live, "source": p.location}
             if container.streams.audio and p.loop == 1:
                 extra["audio"] = p.location
-            return Caps(width=stream.codec_context.width, height=stream.codec_context.height, rate=Fraction(rate), extra=extra)
+            width, height = stream.codec_context.width, stream.codec_context.height
+            if not is_url(p.location) and quarter_turns(_first_rotation(container, stream)) % 2:
+                width, height = height, width
+            return Caps(width=width, height=height, rate=Fraction(rate), extra=extra)
         finally:
             container.close()
 
@@ -90,7 +94,7 @@ class Decoder(Node):
                             if due > now:
                                 time.sleep(due - now)
                             capture = time.monotonic()
-                        yield Frame(vf.to_ndarray(format="rgb24"), index, pts, tb, capture)
+                        yield Frame(upright(vf), index, pts, tb, capture)
                         index += 1
                         if p.max_frames and index >= p.max_frames:
                             return
@@ -109,3 +113,11 @@ class Decoder(Node):
             if expected and index - pass_start < expected - 1:
                 self.post("warning", f"{p.location}: the stream ended after {index - pass_start} of {expected} frames; the file is probably cut short")
             offset = last + step
+
+
+def _first_rotation(container: av.container.InputContainer, stream: av.video.stream.VideoStream) -> float:
+    """The display rotation of a stream's first frame (0 when none decodes)."""
+    try:
+        return next(container.decode(stream)).rotation
+    except (StopIteration, av.error.FFmpegError):
+        return 0.0

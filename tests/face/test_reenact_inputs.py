@@ -82,6 +82,21 @@ def test_portrait_format_target(source, tmp_path):
     assert probe(out)["video"] == 8
 
 
+def test_phone_video_stored_sideways_comes_out_upright(source, tmp_path):
+    # a phone stores a portrait video turned a quarter counter-clockwise, with a display
+    # rotation of -90 degrees that players apply
+    canvas = np.full((720, 512, 3), 40, np.uint8)
+    canvas[:512] = portrait()
+    target = write_video(tmp_path / "phone.mp4", [np.rot90(canvas)] * 6, rotation=-90)
+    out = tmp_path / "o.mp4"
+    Pipeline(load_pipeline(REENACT, {"source": str(source), "target": str(target), "output": str(out)})).run()
+    frames = decoded(out)
+    assert frames[0].image.shape == (720, 512, 3)  # upright, and no rotation left to apply
+    assert np.abs(frames[0].image[-150:].astype(int) - 40).mean() < 2  # the band below her
+    assert sum(f.meta.get("face") for f in run_graph(f"decoder location={out} ! tracker ! listsink")["out"]) == 6
+    assert not np.array_equal(frames[0].image, decoded(target)[0].image)  # reenacted
+
+
 @pytest.mark.parametrize("audio", [False, True])
 def test_short_source_and_audio_kept_or_absent(tmp_path, audio):
     short = write_video(tmp_path / "short.mp4", [f.image for f in moving_clip(12)[0]])  # under half a second
