@@ -54,13 +54,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
-    for name in ("json", "sheet"):
-        try:
+    try:
+        for name in ("json", "sheet"):
             if getattr(args, name):
                 check_output_folder(getattr(args, name), f"--{name}")
-        except ValueError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return EXIT_USAGE
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     if args.sheet and not cv2.haveImageWriter(args.sheet):
         print(f"error: --sheet: OpenCV writes no image of this type: {args.sheet} (use .png or .jpg)", file=sys.stderr)
         return EXIT_USAGE
@@ -118,9 +118,9 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
     faces = track(targets)
     zoom = small_faces(faces, t[0].shape[0])
     if zoom:
-        found = [im for im in chosen if im is not None]
-        chosen_faces = dict(zip(map(id, found), track(found)))
-        chosen = [None if im is None else face_crop(im, chosen_faces[id(im)]) for im in chosen]
+        found = [k for k, im in enumerate(chosen) if im is not None]
+        for k, lm in zip(found, track([chosen[k] for k in found])):
+            chosen[k] = face_crop(chosen[k], lm)
         results = [face_crop(im, lm) for im, lm in zip(results, faces)]
     titles = (["target"] + ["target face"] * zoom + ["selected source"] * bool(s_frames)
               + ["result face" if zoom else "result"])

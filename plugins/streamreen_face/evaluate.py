@@ -24,6 +24,7 @@ from typing import Any
 import av
 import cv2
 import numpy as np
+from streamreen_io import upright
 
 from .layout import expression_measures, inter_ocular, jitter
 
@@ -33,16 +34,12 @@ EMBED_FRAMES = 40
 def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
     """Every ``every``-th frame of a video as (H, W, 3) uint8 RGB, upright as the decoder
     node gives them."""
-    from streamreen_io import upright
-
     with av.open(str(path)) as c:
         return [upright(f) for i, f in enumerate(c.decode(video=0)) if i % every == 0]
 
 
 def frame_size(path: str | Path) -> tuple[int, int]:
     """(width, height) of a video's first frame, upright."""
-    from streamreen_io import upright
-
     with av.open(str(path)) as c:
         if not c.streams.video:
             raise ValueError(f"{path}: no video stream")

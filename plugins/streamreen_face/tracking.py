@@ -123,13 +123,12 @@ class FaceTracker:
         self._attempt_slot = index // self.lost_detect_every
         self._detect_slot = index // self.redetect_every
         self._faces = self.identities.assign(self.detector.detect(gray))
-        ranked = rank(self._faces, self.select, gray.shape, self.track_id)
         if continuing and self._landmarks is not None and self.select != "id":
             target = box_of(self._landmarks)
             overlapping = [d for d in self._faces if iou(d.box, target) > 0.2]
             if overlapping:
                 return [max(overlapping, key=lambda d: iou(d.box, target))]
-        return ranked
+        return rank(self._faces, self.select, gray.shape, self.track_id)
 
     def _fit_first(self, gray: np.ndarray, rgb: np.ndarray, candidates: list[Detection]) -> tuple[Detection, np.ndarray, float]:
         """The first candidate whose fit is confident (a detection the landmark model
