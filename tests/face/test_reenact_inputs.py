@@ -156,3 +156,14 @@ def test_frames_without_a_selection_pass_the_warper_and_blender_unchanged(source
     assert len(out) == len(tracked) and all(f.meta.get("landmarks") is not None for f in out)
     for a, b in zip(tracked, out):
         assert b.meta.get("transfer") is None and np.array_equal(a.image, b.image)
+
+
+def test_a_still_photo_as_the_source(tmp_path):
+    """A photo is a one-frame source: every target face takes that frame."""
+    photo = tmp_path / "me.png"
+    cv2.imwrite(str(photo), cv2.cvtColor(portrait(), cv2.COLOR_RGB2BGR))
+    target = write_video(tmp_path / "t.mp4", [f.image for f in moving_clip(8, dx=2.0)[0]])
+    out, original = reenact_frames(photo, target), decoded(target)
+    assert len(out) == 8
+    assert {f.meta["source_frame"] for f in out} == {0}
+    assert all(f.meta["transfer"] is not None and not np.array_equal(f.image, o.image) for f, o in zip(out, original))
