@@ -186,6 +186,14 @@ def _check_report_folder(args: argparse.Namespace) -> None:
             raise PipelineError(str(exc)) from None
 
 
+def _check_report_clash(args: argparse.Namespace, graph: Graph) -> None:
+    if not args.report:
+        return
+    for mode, path, node, _ in graph.files():
+        if os.path.realpath(path) == os.path.realpath(args.report):
+            raise PipelineError(f"--report {args.report} is the file node '{node}' {mode}s")
+
+
 def list_pipelines(folder: str) -> int:
     """Print every pipeline file in ``folder`` with its description and parameters."""
     from ._yaml_loader import load_yaml
@@ -210,12 +218,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise PipelineError("streamreen run needs a pipeline file (or --list)")
     _check_report_folder(args)
     graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
+    _check_report_clash(args, graph)
     return run_graph_cli(graph, **_run_settings(args))
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
     _check_report_folder(args)
     graph = launch_pipeline(" ".join(args.description), registry=_registry(args))
+    _check_report_clash(args, graph)
     return run_graph_cli(graph, **_run_settings(args))
 
 
@@ -265,6 +275,8 @@ def describe_node(registry: Registry, type_name: str) -> str:
             bounds.append(f"<= {info.max:g}")
         if info.choices:
             bounds.append("one of " + ", ".join(map(str, info.choices)))
+        if info.file:
+            bounds.append(f"a file it {info.file}s")
         extra = f"; {'; '.join(bounds)}" if bounds else ""
         lines.append(f"  {info.name} ({info.type_name}, {default}{extra})")
         lines.append(f"      {info.doc}")

@@ -6,6 +6,7 @@ node types, properties, pads, links, cycles, then caps in topological order.
 
 from __future__ import annotations
 
+import os
 from collections import defaultdict, deque
 from dataclasses import dataclass
 from fractions import Fraction
@@ -13,7 +14,7 @@ from fractions import Fraction
 from ._caps import Caps
 from ._errors import PipelineError, Problem
 from ._node import Node
-from ._props import build_props
+from ._props import build_props, prop_infos
 from ._registry import Registry
 from ._spec import LINK_POLICIES, PipelineSpec
 from ._suggest import did_you_mean
@@ -41,6 +42,10 @@ class Graph:
     description: str = ""
     max_latency_ms: float | None = None
     """The pipeline file's own latency budget, if it sets one."""
+
+    def files(self) -> list[tuple[str, str, str, str]]:
+        """(``"read"`` or ``"write"``, path, node, property) of every file the nodes name."""
+        return file_uses(self.nodes)
 
     def inputs_of(self, name: str) -> list[Link]:
         """Links into ``name``."""
@@ -81,6 +86,7 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
     problems: list[Problem] = list(spec.problems)
     nodes: dict[str, Node] = {}
     lines: dict[str, int | None] = {}
+    prop_lines: dict[str, dict[str, int | None]] = {}
     for ns in spec.nodes:
         if ns.name in lines:
             problems.append(Problem("node name used twice", file, ns.line, ns.name))
@@ -95,6 +101,8 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
         problems += found
         if props is not None:
             nodes[ns.name] = cls(props, ns.name)
+            prop_lines[ns.name] = {key: line for key, (_, line) in ns.props.items()}
+    problems += _file_clashes(nodes, prop_lines, file)
 
     links: list[Link] = []
     used_inputs: dict[str, set[str]] = defaultdict(set)
@@ -184,6 +192,31 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
         except ValueError as exc:
             raise PipelineError(Problem(f"max_latency: {exc}", file, line)) from None
     return Graph({n: nodes[n] for n in order}, links, file, spec.description, budget)
+
+
+def file_uses(nodes: dict[str, Node]) -> list[tuple[str, str, str, str]]:
+    """(``"read"`` or ``"write"``, path, node name, property) of every local file the nodes'
+    properties name (those declared with ``prop(file=...)``)."""
+    return [(info.file, value, name, info.name)
+            for name, node in nodes.items() for info in prop_infos(type(node.props))
+            if info.file and isinstance(value := getattr(node.props, info.name), str) and value and "://" not in value]
+
+
+def _file_clashes(nodes: dict[str, Node], prop_lines: dict[str, dict[str, int | None]], file: str | None) -> list[Problem]:
+    """A file written by one node and read or written by another (or the same) one."""
+    uses = [(mode, os.path.realpath(value), value, name, key) for mode, value, name, key in file_uses(nodes)]
+    reads = {path: name for mode, path, _, name, _ in reversed(uses) if mode == "read"}
+    writes: dict[str, str] = {}
+    problems = []
+    for mode, path, value, name, key in uses:
+        if mode != "write":
+            continue
+        if path in writes:
+            problems.append(Problem(f"writes {value}, which node '{writes[path]}' writes too", file, prop_lines[name].get(key), name, key))
+        elif path in reads:
+            problems.append(Problem(f"would write over {value}, which node '{reads[path]}' reads", file, prop_lines[name].get(key), name, key))
+        writes.setdefault(path, name)
+    return problems
 
 
 def parse_latency(value: object) -> float:

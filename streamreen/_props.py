@@ -20,13 +20,18 @@ def prop(
     min: float | None = None,
     max: float | None = None,
     choices: typing.Sequence[Any] | None = None,
+    file: str | None = None,
 ) -> Any:
     """Declare a node property inside a node's ``Props`` dataclass.
 
     ``default`` omitted makes the property required. ``min``/``max`` bound numbers,
     ``choices`` lists the allowed values. ``doc`` is shown by ``streamreen inspect``.
+    ``file="read"`` or ``"write"`` marks a path the node reads or writes, so that a pipeline
+    writing over a file it reads (or writing one file twice) is refused before it runs.
     """
-    meta = {"doc": doc, "min": min, "max": max, "choices": tuple(choices) if choices else None}
+    if file not in (None, "read", "write"):
+        raise ValueError(f"file must be 'read' or 'write', found {file!r}")
+    meta = {"doc": doc, "min": min, "max": max, "choices": tuple(choices) if choices else None, "file": file}
     if isinstance(default, (list, dict, set)):
         raise TypeError("mutable defaults are not allowed for properties")
     return dataclasses.field(default=default, metadata=meta)
@@ -49,6 +54,8 @@ class PropInfo:
     min: float | None
     max: float | None
     choices: tuple[Any, ...] | None
+    file: str | None = None
+    """"read" or "write" for a property naming a file the node reads or writes."""
 
     @property
     def type_name(self) -> str:
@@ -74,6 +81,7 @@ def prop_infos(props_cls: type) -> list[PropInfo]:
                 min=f.metadata.get("min"),
                 max=f.metadata.get("max"),
                 choices=f.metadata.get("choices"),
+                file=f.metadata.get("file"),
             )
         )
     return infos

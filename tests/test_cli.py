@@ -44,6 +44,7 @@ def test_run_yaml_with_params(clip, tmp_path):
     (["inspect", "encodr"], "did you mean 'encoder'?"),
     (["launch", "testsrc", "--max-latency", "soon"], "expected milliseconds"),
     (["frobnicate"], "invalid choice"),
+    (["launch", "testsrc count=2 ! metasink location=m.jsonl", "--report", "m.jsonl"], "--report m.jsonl is the file node 'metasink0' writes"),
 ])
 def test_bad_usage_exits_2_with_a_message_and_no_traceback(args, message, tmp_path):
     (tmp_path / "p.yaml").write_text("nodes:\n  a: {type: testsrc}\n  b: {type: nullsink}\nlinks: [a -> b]\n")

@@ -185,6 +185,29 @@ def test_output_folder_missing(tmp_path, clip):
     assert any("node 'enc': output folder does not exist" in p for p in found)
 
 
+def test_writing_over_an_input_or_one_file_twice_is_refused(tmp_path, clip, monkeypatch):
+    monkeypatch.chdir(clip.parent)
+    found = problems(tmp_path, f"""\
+    nodes:
+      src: {{type: decoder, location: {clip}}}
+      t: {{type: tee}}
+      enc: {{type: encoder, location: ./{clip.name}}}
+      meta: {{type: metasink, location: {tmp_path}/m.jsonl}}
+      again: {{type: metasink, location: {tmp_path}/m.jsonl}}
+    links: [src -> t, t -> enc, t -> meta, t -> again]
+    """)
+    assert any(p.startswith(f"{tmp_path / 'p.yaml'}:4: node 'enc', property 'location': would write over ./{clip.name}, which node 'src' reads")
+               for p in found)
+    assert any("node 'again', property 'location': writes" in p and "which node 'meta' writes too" in p for p in found)
+    assert len(found) == 2
+    assert clip.stat().st_size > 0
+
+
+def test_streams_and_patterns_are_not_files():
+    graph = launch_pipeline("testsrc count=2 ! tee name=t ! udpsink port=5999  t. ! imagesink location=/tmp/never_%05d.png")
+    assert graph.files() == [("write", "/tmp/never_%05d.png", "imagesink0", "location")]
+
+
 def test_not_a_video(tmp_path):
     bad = tmp_path / "notes.mp4"
     bad.write_text("hello")

@@ -84,6 +84,11 @@ def test_build_props_fills_defaults():
     assert (props.count, props.ratio, props.path) == (5, 0.5, "p")
 
 
+def test_file_properties_are_read_or_write():
+    with pytest.raises(ValueError, match="file must be 'read' or 'write'"):
+        prop("", doc="x", file="append")
+
+
 def test_mutable_defaults_are_refused():
     with pytest.raises(TypeError, match="mutable"):
         prop([], doc="x")

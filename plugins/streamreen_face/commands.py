@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import shlex
 import sys
 import time
@@ -54,10 +55,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
+    inputs = {os.path.realpath(path): name for name in ("source", "target", "output", "report") if (path := getattr(args, name))}
     try:
         for name in ("json", "sheet"):
-            if getattr(args, name):
-                check_output_folder(getattr(args, name), f"--{name}")
+            if path := getattr(args, name):
+                check_output_folder(path, f"--{name}")
+                if os.path.realpath(path) in inputs:
+                    raise ValueError(f"--{name} {path} would write over the --{inputs[os.path.realpath(path)]} file")
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -14,8 +14,8 @@ from .database import check_version, open_database, read_header
 
 @dataclass
 class DbProps:
-    db: str = prop("", doc="the source database (.srcdb); empty: a cache file named after the source")
-    source: str = prop("", doc="the user's source video; the database is built from it when missing or stale")
+    db: str = prop("", doc="the source database (.srcdb); empty: a cache file named after the source", file="read")
+    source: str = prop("", doc="the user's source video; the database is built from it when missing or stale", file="read")
 
 
 def check_db_props(props: Any) -> None:

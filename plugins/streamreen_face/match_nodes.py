@@ -25,7 +25,7 @@ TRACKED = frozenset({"face", "landmarks"})
 
 @dataclass
 class SrcDbProps:
-    location: str = prop(doc="the source database file to write (.srcdb)")
+    location: str = prop(doc="the source database file to write (.srcdb)", file="write")
     reference: int = prop(0, min=0, doc="source frame index of the reference shape: the first frame with a face from here on (the user at rest)")
     quality: int = prop(92, min=10, max=100, doc="JPEG quality of the stored frames")
 
@@ -209,7 +209,7 @@ class Clusterer(Node):
 class MatcherProps(DbProps):
     tau: float = prop(0.8, min=0, doc="weight of the motion distance against the appearance distance (paper: 0.8)")
     kappa: float = prop(1.0, min=0, doc="weight of the expression distance: landmark measures as deviations from each person's mean (not in the paper; 0: the paper's metric)")
-    report: str = prop("", doc="write the clusters and selections as JSON to this file")
+    report: str = prop("", doc="write the clusters and selections as JSON to this file", file="write")
 
 
 class Matcher(DatabaseNode):

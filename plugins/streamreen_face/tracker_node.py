@@ -24,8 +24,8 @@ FACE_KEYS = frozenset({"face", "landmarks", "landmarks_raw", "landmarks_causal",
 @dataclass(kw_only=True)
 class TrackerProps:
     backend: str = prop("dlib", doc="landmark backend: dlib (the 68-point model of face-recognition-models) or onnx")
-    onnx_model: str = prop("", doc="ONNX landmark model file (backend=onnx)")
-    onnx_layout: str = prop("", doc="JSON map from the model's points onto the 68 iBUG points (backend=onnx)")
+    onnx_model: str = prop("", doc="ONNX landmark model file (backend=onnx)", file="read")
+    onnx_layout: str = prop("", doc="JSON map from the model's points onto the 68 iBUG points (backend=onnx)", file="read")
     onnx_input_size: int = prop(0, min=0, doc="input side in pixels when the model leaves it open (backend=onnx)")
     onnx_crop_scale: float = prop(1.2, min=0.5, max=4, doc="crop side over the face box's longer side (backend=onnx)")
     detect_scale: float = prop(1.0, min=0.1, max=1, doc="image scale for face detection; below 1 is faster but misses small faces (full size is tried when nothing is found)")

@@ -17,7 +17,7 @@ from ._media import is_url, open_input, quarter_turns, upright
 
 @dataclass
 class DecoderProps:
-    location: str = prop(doc="the video file or URL to read")
+    location: str = prop(doc="the video file or URL to read", file="read")
     live: bool = prop(False, doc="pace frames at the file's native rate and stamp capture times, as a camera would")
     loop: int = prop(1, min=0, doc="how many times to play the file through (0: forever)")
     max_frames: int | None = prop(None, min=1, doc="stop after this many frames")

@@ -13,7 +13,7 @@ from ._media import PRESETS, VideoWriter, output_format
 
 @dataclass
 class EncoderProps:
-    location: str = prop(doc="the file to write (.mp4, .mov or .mkv)")
+    location: str = prop(doc="the file to write (.mp4, .mov or .mkv)", file="write")
     crf: int = prop(20, min=0, max=51, doc="H.264 quality: lower is better and larger (x264 CRF)")
     preset: str = prop("veryfast", choices=PRESETS, doc="x264 speed/size trade-off")
     audio: bool = prop(True, doc="copy the source file's audio track through, in sync, when it has one")

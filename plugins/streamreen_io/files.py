@@ -16,7 +16,7 @@ from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, 
 
 @dataclass
 class ImageSinkProps:
-    location: str = prop("frame_%05d.png", doc="file name pattern with a printf field for the frame index (.png, .jpg)")
+    location: str = prop("frame_%05d.png", doc="file name pattern with a printf field for the frame index (.png, .jpg)", file="write")
     quality: int = prop(95, min=1, max=100, doc="JPEG quality")
 
 
@@ -70,7 +70,7 @@ def to_json(value: Any) -> Any:
 
 @dataclass
 class MetaSinkProps:
-    location: str = prop(doc="the JSON-lines file to write")
+    location: str = prop(doc="the JSON-lines file to write", file="write")
 
 
 class MetaSink(Node):

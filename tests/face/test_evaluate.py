@@ -102,6 +102,8 @@ def test_eval_checks_where_it_writes_before_measuring(clip, tmp_path):
         assert r.returncode == 2 and f"{flag} folder does not exist" in r.stderr and "expr_corr" not in r.stdout
     r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--sheet", str(tmp_path / "s.txt"))
     assert r.returncode == 2 and "use .png or .jpg" in r.stderr and "expr_corr" not in r.stdout
+    r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--json", str(clip))
+    assert r.returncode == 2 and "would write over the --output file" in r.stderr and clip.stat().st_size > 1000
     with pytest.raises(OSError, match="cannot write the contact sheet"):
         write_sheet(clip, clip, str(tmp_path / "sheet.unknown"))
 
