@@ -5,7 +5,7 @@
 
 Self-reenactment: each clip is matched against itself through ``pipelines/match.yaml``; a
 mismatch is a cluster whose selected source frame lies outside the cluster. Speed: feature
-extraction per frame, clustering per frame (offline and windowed), and per cluster the
+extraction per frame, clustering per frame (offline and windowed) and of a 6000-frame target, and per cluster the
 selection against a 300-frame source. Exits non-zero when a target is missed.
 
 ``--drop``: the live chain instead (causal tracker, window 10), run offline with that share
@@ -29,11 +29,12 @@ from streamreen import Pipeline, load_pipeline
 from streamreen.testing import run_graph
 from streamreen_face.clustering import WindowClusterer
 from streamreen_face.database import open_database
-from streamreen_face.features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
+from streamreen_face.features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights
 from streamreen_face.selection import select_frame
 
 ROOT = Path(__file__).resolve().parents[1]
 VIDEOS = ROOT.parent / "shared" / "data" / "videos"
+LONG = 6000  # frames of a long target (the clip's descriptors repeated), clustered offline
 CLIPS = ["d0.mp4", "d3.mp4", "d6.mp4", "d9.mp4", "d10.mp4", "d11.mp4", "d12.mp4", "s13.mp4", "s18.mp4"]
 
 
@@ -77,18 +78,17 @@ def speed(clip: Path) -> dict[str, float]:
         ex.describe(g, lm)
     features = (time.perf_counter() - t0) / n
     feats = db.features[:n]
-    t0 = time.perf_counter()
-    wc = WindowClusterer(10**9, lambda a, b: appearance_distance(a, b, w), pairwise=lambda x: pairwise_distance(x, w))  # offline
-    for f in feats:
-        wc.push(f)
-    clusters = wc.flush()
-    offline = (time.perf_counter() - t0) / n
-    t0 = time.perf_counter()
-    wc = WindowClusterer(15, lambda a, b: appearance_distance(a, b, w), pairwise=lambda x: pairwise_distance(x, w))
-    for f in feats:
-        wc.push(f)
-    wc.flush()
-    windowed = (time.perf_counter() - t0) / n
+
+    def cluster(descriptors: np.ndarray, window: int) -> tuple[list[tuple[int, int]], float]:
+        t0 = time.perf_counter()
+        wc = WindowClusterer(window, lambda a, b: appearance_distance(a, b, w))
+        clusters = [c for f in descriptors for c in wc.push(f)] + wc.flush()
+        return clusters, time.perf_counter() - t0
+
+    clusters, offline = cluster(feats, 10**9)
+    windowed = cluster(feats, 15)[1] / n
+    offline /= n
+    long_target = cluster(np.resize(db.features, (LONG, db.features.shape[1])), 10**9)[1]
     positions = db.positions[:n]
     index = DistanceIndex(feats, w)
     t0 = time.perf_counter()
@@ -102,7 +102,7 @@ def speed(clip: Path) -> dict[str, float]:
         chosen = select_frame(rows, None if prev is None else mean - mean_prev, positions, prev)
         prev, mean_prev = chosen.source, mean
     per_cluster = (time.perf_counter() - t0) / len(clusters)
-    return {"features": features, "offline": offline, "windowed": windowed, "selection": per_cluster,
+    return {"features": features, "offline": offline, "windowed": windowed, "long": long_target, "selection": per_cluster,
             "select_only": per_cluster - rows_time / len(clusters), "rows_per_frame": rows_time / n,
             "source": n, "clusters": len(clusters)}
 
@@ -124,6 +124,7 @@ def main() -> int:
     print(f"speed (d3.mp4, {s['source']}-frame source, {s['clusters']} clusters):")
     print(f"  features {1e3 * s['features']:.2f} ms/frame (target <= 2)")
     print(f"  clustering offline {1e3 * s['offline']:.3f} ms/frame, window 15 {1e3 * s['windowed']:.3f} ms/frame (target <= 1)")
+    print(f"  clustering a {LONG}-frame target offline (the clip repeated): {s['long']:.2f} s")
     print(f"  selection {1e3 * s['select_only']:.2f} ms/cluster once the cluster's distances to the source are known (target <= 2); "
           f"those distances {1e3 * s['rows_per_frame']:.2f} ms per target frame, computed as each frame arrives; "
           f"both together {1e3 * s['selection']:.2f} ms/cluster")

@@ -11,7 +11,7 @@ params:
   target: {help: the actor's target video}
   report: {help: the JSON report to write}
   db: {default: "", help: "source database; empty: a cache file built from the source on demand"}
-  window: {default: 0, help: "clustering lookahead window in frames; 0 = whole video (offline)"}
+  window: {default: 0, help: "clustering lookahead window in frames; 0 = offline: the whole video, or windows of 2 GiB of pictures if it is longer"}
   tau: {default: 0.8, help: weight of the motion distance}
 nodes:
   tgt: {type: decoder, location: "${target}"}

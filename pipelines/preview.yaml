@@ -7,7 +7,7 @@ params:
   source: {help: "the user's source video"}
   target: {help: the actor's target video}
   output: {help: the side-by-side video to write}
-  window: {default: 0, help: "clustering window in frames; 0 = offline"}
+  window: {default: 0, help: "clustering window in frames; 0 = offline: the whole video, or windows of 2 GiB of pictures if it is longer"}
 nodes:
   tgt: {type: decoder, location: "${target}"}
   track: {type: tracker}

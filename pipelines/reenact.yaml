@@ -11,7 +11,7 @@ params:
   output: {help: the reenacted video to write (.mp4)}
   report: {default: "", help: "also write the clusters and selections as JSON here"}
   db: {default: "", help: "source database; empty: built from the source on demand and cached"}
-  window: {default: 0, help: "clustering window in frames; 0 = the whole target (offline)"}
+  window: {default: 0, help: "clustering window in frames; 0 = offline: the whole target, or windows of 2 GiB of pictures if it is longer"}
   kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   w_nr: {default: 0.65, help: "weight of the target shape against the source shapes (paper: 0.65; higher follows the actor's expression more, keeps less of the user's face: docs/results.md)"}
   crf: {default: 18, help: "H.264 quality of the output"}

@@ -10,7 +10,7 @@ params:
   video: {help: the clip, both source and target}
   output: {help: the reenacted video to write}
   report: {help: the JSON report of clusters and selections}
-  window: {default: 0, help: "clustering window in frames; 0 = offline"}
+  window: {default: 0, help: "clustering window in frames; 0 = offline: the whole video, or windows of 2 GiB of pictures if it is longer"}
 nodes:
   tgt: {type: decoder, location: "${video}"}
   track: {type: tracker}

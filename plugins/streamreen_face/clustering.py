@@ -24,33 +24,102 @@ Known weakness of "exhausted": two single frames always merge, so a frame left o
 edge of one expression can pair with the first frame of the next, and the pair may then
 join that cluster. Disallowing single-frame merges after the first failure avoids it but
 degenerates like "first-failure" on real footage (350 clusters on d3.mp4).
+
+Only blocks near the diagonal of the d_app matrix are ever read (a cluster and its two
+neighbours), so :class:`Distances` computes those alone: a long video costs about
+T x (cluster length) distances, not T^2.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 STOP_RULES = ("exhausted", "first-failure")
+DENSE_UP_TO = 64
+"""Sequences up to this length (a live window) are read as one matrix: fewer, larger reads."""
 
 
 def _variance(block: np.ndarray) -> float:
     return float(block.var()) if block.size > 1 else 0.0
 
 
-def temporal_clusters(distances: np.ndarray, stop: str = "exhausted") -> list[tuple[int, int]]:
-    """Clusters of a sequence from its (T, T) symmetric d_app matrix.
+class Distances:
+    """The symmetric distance matrix of a growing sequence of descriptors, computed only
+    where it is read, and kept.
+
+    ``distance(a, b)`` gives the (N, M) distances between the rows of ``a`` (N, D) and ``b``
+    (M, D). Rows are computed :attr:`CHUNK` at a time, each to at least that width.
+    """
+
+    CHUNK = 16
+
+    def __init__(self, distance: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> None:
+        self._distance = distance
+        self._features: list[np.ndarray] = []
+        self._rows: list[np.ndarray] = []  # row i: d(i, i + 1), d(i, i + 2), ... as far as known
+
+    def __len__(self) -> int:
+        return len(self._features)
+
+    def append(self, feature: np.ndarray) -> None:
+        """Add the next (D,) descriptor."""
+        self._features.append(np.asarray(feature, np.float32))
+        self._rows.append(np.zeros(0, np.float32))
+
+    def drop(self, n: int) -> None:
+        """Forget the first ``n`` descriptors (the next one becomes number 0)."""
+        del self._features[:n], self._rows[:n]
+
+    def block(self, a: int, b: int) -> np.ndarray:
+        """The (b - a, b - a) float64 distances among descriptors a .. b - 1."""
+        missing = next((i for i in range(a, b - 1) if len(self._rows[i]) < b - 1 - i), None)
+        if missing is not None:
+            self._compute(missing, b)
+        w = b - a
+        out = np.zeros((w, w))
+        for i in range(a, b - 1):
+            out[i - a, i - a + 1 :] = self._rows[i][: b - 1 - i]
+        return out + out.T
+
+    def _compute(self, first: int, b: int) -> None:
+        """Extend rows ``first`` .. to reach column ``b`` at least, computing only what is new,
+        :attr:`CHUNK` rows at a time."""
+        n = len(self._features)
+        last = min(n - 1, max(b - 1, first + self.CHUNK))
+        end = min(n, max(b, last + self.CHUNK))
+        for top in range(first, last, self.CHUNK):
+            rows = range(top, min(last, top + self.CHUNK))
+            known = [i + 1 + len(self._rows[i]) for i in rows]  # the first column not yet known
+            start = min(known)
+            if start >= end:
+                continue
+            d = self._distance(np.asarray(self._features[rows.start : rows.stop]), np.asarray(self._features[start:end]))
+            d = np.asarray(d, np.float32)
+            for i, k in zip(rows, known):
+                if k < end:
+                    self._rows[i] = np.concatenate([self._rows[i], d[i - top, k - start :]])
+
+
+def temporal_clusters(distances: np.ndarray | Distances, stop: str = "exhausted") -> list[tuple[int, int]]:
+    """Clusters of a sequence from its d_app: a (T, T) symmetric matrix or a :class:`Distances`.
 
     Returns [(start, end), ...] inclusive frame ranges covering 0..T-1 in order.
     """
     if stop not in STOP_RULES:
         raise ValueError(f"stop must be one of {', '.join(STOP_RULES)}, found {stop!r}")
-    d = np.asarray(distances, np.float64)
-    t = len(d)
+    t = len(distances)
+    if isinstance(distances, Distances) and t > DENSE_UP_TO:
+        block = distances.block
+    else:
+        d = distances.block(0, t) if isinstance(distances, Distances) else np.asarray(distances, np.float64)
+        block = lambda a, b: d[a:b, a:b]  # noqa: E731
     if t == 0:
         return []
     bounds = [(i, i) for i in range(t)]
     variances = [0.0] * t
-    linkage = np.array([d[i, i + 1] for i in range(t - 1)], np.float64)
+    linkage = np.array([block(i, i + 2)[0, 1] for i in range(t - 1)], np.float64)
     blocked = np.zeros(t - 1, bool)
     while len(bounds) > 1:
         candidates = np.where(blocked, np.inf, linkage)
@@ -58,7 +127,7 @@ def temporal_clusters(distances: np.ndarray, stop: str = "exhausted") -> list[tu
         if not np.isfinite(candidates[k]):
             break
         (s1, e1), (s2, e2) = bounds[k], bounds[k + 1]
-        merged_var = _variance(d[s1 : e2 + 1, s1 : e2 + 1])
+        merged_var = _variance(block(s1, e2 + 1))
         single = s1 == e1 and s2 == e2
         if not (single or merged_var < max(variances[k], variances[k + 1])):
             if stop == "first-failure":
@@ -71,11 +140,11 @@ def temporal_clusters(distances: np.ndarray, stop: str = "exhausted") -> list[tu
         blocked = np.delete(blocked, k)
         if k > 0:
             ps, pe = bounds[k - 1]
-            linkage[k - 1] = d[ps : pe + 1, s1 : e2 + 1].mean()
+            linkage[k - 1] = block(ps, e2 + 1)[: pe + 1 - ps, s1 - ps :].mean()
             blocked[k - 1] = False
         if k < len(bounds) - 1:
             ns, ne = bounds[k + 1]
-            linkage[k] = d[s1 : e2 + 1, ns : ne + 1].mean()
+            linkage[k] = block(s1, ne + 1)[: e2 + 1 - s1, ns - s1 :].mean()
             blocked[k] = False
     return bounds
 
@@ -90,58 +159,36 @@ class WindowClusterer:
     commits the rest. With ``window`` at least the sequence length, the result is exactly
     :func:`temporal_clusters` of the whole sequence.
 
-    ``distance(a, b)`` gives the (N, M) distances between descriptor rows; ``pairwise(x)``
-    the symmetric (N, N) matrix (default: ``distance(x, x)``). Distances are computed only
-    when a clustering is due, for the frames not yet measured.
+    ``distance(a, b)`` gives the (N, M) distances between descriptor rows; they are
+    computed only where the clustering reads them (:class:`Distances`).
     """
 
-    def __init__(self, window: int, distance, stop: str = "exhausted", pairwise=None) -> None:
+    def __init__(self, window: int, distance: Callable[[np.ndarray, np.ndarray], np.ndarray], stop: str = "exhausted") -> None:
         if window < 1:
             raise ValueError(f"window must be at least 1, found {window}")
         self.window = window
         self.stop = stop
-        self._distance = distance
-        self._pairwise = pairwise or (lambda x: distance(x, x))
         self._start = 0
-        self._features: list[np.ndarray] = []
-        self._matrix = np.zeros((0, 0), np.float32)
-
-    def _measured(self) -> np.ndarray:
-        """The distance matrix of every held frame, extended for frames not yet measured."""
-        done, n = len(self._matrix), len(self._features)
-        if done == n:
-            return self._matrix
-        feats = np.asarray(self._features, np.float32)
-        if done == 0:
-            self._matrix = np.asarray(self._pairwise(feats), np.float32)
-            return self._matrix
-        grown = np.zeros((n, n), np.float32)
-        grown[:done, :done] = self._matrix
-        rows = self._distance(feats[done:], feats)
-        grown[done:, :] = rows
-        grown[:, done:] = rows.T
-        self._matrix = grown
-        return grown
+        self._distances = Distances(distance)
 
     def _take(self, clusters: list[tuple[int, int]]) -> list[tuple[int, int]]:
         end = clusters[-1][1] + 1
         committed = [(self._start + s, self._start + e) for s, e in clusters]
-        self._features = self._features[end:]
-        self._matrix = self._matrix[end:, end:]
+        self._distances.drop(end)
         self._start += end
         return committed
 
     def push(self, feature: np.ndarray) -> list[tuple[int, int]]:
         """Add the next frame's (D,) descriptor; return newly committed (start, end) clusters
         in absolute frame numbers (0 = the first frame pushed)."""
-        self._features.append(np.asarray(feature, np.float32))
-        if len(self._features) < self.window:
+        self._distances.append(feature)
+        if len(self._distances) < self.window:
             return []
-        clusters = temporal_clusters(self._measured(), self.stop)
+        clusters = temporal_clusters(self._distances, self.stop)
         return self._take(clusters[:-1] or clusters)
 
     def flush(self) -> list[tuple[int, int]]:
         """Cluster and commit every frame still held."""
-        if not self._features:
+        if not len(self._distances):
             return []
-        return self._take(temporal_clusters(self._measured(), self.stop))
+        return self._take(temporal_clusters(self._distances, self.stop))

@@ -174,29 +174,6 @@ class DistanceIndex:
         return out
 
 
-def pairwise_distance(features: np.ndarray, bin_weights: np.ndarray, threads: int = 2) -> np.ndarray:
-    """The symmetric (T, T) d_app matrix of (T, D) descriptors: each pair computed once,
-    rows shared out over ``threads`` (numpy releases the GIL)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    feats = np.asarray(features, np.float32)
-    t = len(feats)
-    out = np.zeros((t, t), np.float32)
-    if t < 2:
-        return out
-
-    def work(part: int) -> None:
-        index = DistanceIndex(feats, bin_weights)
-        for i in range(part, t - 1, threads):
-            row = index.query(feats[i], start=i + 1)[0]
-            out[i, i + 1 :] = row
-            out[i + 1 :, i] = row
-
-    with ThreadPoolExecutor(threads) as pool:
-        list(pool.map(work, range(threads)))
-    return out
-
-
 def appearance_distance(a: np.ndarray, b: np.ndarray, bin_weights: np.ndarray) -> np.ndarray:
     """d_app between every row of ``a`` (N, D) and every row of ``b`` (M, D): (N, M) float32.
 

@@ -16,7 +16,7 @@ from .clustering import STOP_RULES, WindowClusterer
 from .align import apply_affine
 from .database import FORMAT, PER_FRAME, VERSION, SourceDatabase, build_params, database_key
 from .db_node import DatabaseNode, DbProps
-from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, pairwise_distance
+from .features import DistanceIndex, FeatureExtractor, appearance_distance, bin_weights
 from .layout import inter_ocular
 from .selection import SPREAD_FLOOR, RunningStats, Selection, expression_distance, expression_vectors, select_frame
 
@@ -140,6 +140,7 @@ class Features(DatabaseNode):
 @dataclass
 class ClustererProps:
     window: int = prop(0, min=0, doc="frames in the sliding lookahead window; 0: cluster the whole video at its end (offline)")
+    held_mb: int = prop(2048, min=1, doc="offline: megabytes of pictures held at most; a longer target is clustered in windows of that many frames (clusters change only at window ends)")
     stop: str = prop("exhausted", choices=STOP_RULES, doc="end when no pair can merge (exhausted) or at the first pair that fails (first-failure, the paper's wording)")
 
 
@@ -149,7 +150,8 @@ class Clusterer(Node):
     Adds ``cluster`` (id), ``cluster_start``, ``cluster_end`` and ``cluster_center`` (frame
     indices) to frames with a face. Frames of a cluster leave together once it is
     committed; a frame without a face ends the clusters before it and passes with
-    ``cluster=None``. With ``window=W`` no frame waits more than W frames.
+    ``cluster=None``. With ``window=W`` no frame waits more than W frames; offline, no more
+    than ``held_mb`` of pictures wait.
     """
 
     type_name = "clusterer"
@@ -159,13 +161,18 @@ class Clusterer(Node):
     drop_late = False
 
     def configure(self, caps: dict[str, Caps]) -> Caps:
-        self._total = caps["sink"].extra.get("frames")
+        sink = caps["sink"]
+        self._total = sink.extra.get("frames")
+        self._frame_bytes = sink.width * sink.height * 3 if sink.width and sink.height else None
         return super().configure(caps)
 
-    def lookahead(self) -> int:
+    def _window_frames(self, frame_bytes: int | None) -> int:
         if self.props.window:
             return self.props.window
-        return int(getattr(self, "_total", None) or 10**6)
+        return max(2, self.props.held_mb * 2**20 // frame_bytes) if frame_bytes else 10**9
+
+    def lookahead(self) -> int:
+        return min(int(getattr(self, "_total", None) or 10**6), self._window_frames(getattr(self, "_frame_bytes", None)))
 
     def start(self) -> None:
         self._weights = bin_weights()
@@ -174,9 +181,8 @@ class Clusterer(Node):
         self._window = self._new_window()
 
     def _new_window(self) -> WindowClusterer:
-        window = self.props.window or 10**9
-        return WindowClusterer(window, lambda a, b: appearance_distance(a, b, self._weights), self.props.stop,
-                               pairwise=lambda x: pairwise_distance(x, self._weights))
+        distance = lambda a, b: appearance_distance(a, b, self._weights)  # noqa: E731
+        return WindowClusterer(self._window_frames(self._frame_bytes), distance, self.props.stop)
 
     def _release(self, clusters: list[tuple[int, int]]) -> list[Frame]:
         out = []
@@ -198,6 +204,9 @@ class Clusterer(Node):
             g = frame.replace()
             g.meta.update(cluster=None, cluster_start=None, cluster_end=None, cluster_center=None)
             return out + [g]
+        if self._frame_bytes is None:  # the caps gave no size: the first picture's
+            self._frame_bytes = frame.image.nbytes
+            self._window = self._new_window()
         self._held.append(frame)
         return self._release(self._window.push(frame.meta["lbp"]))
 

@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 
 from streamreen_face.align import apply_affine, fit_affine
-from streamreen_face.clustering import WindowClusterer, temporal_clusters
+from streamreen import Frame
+from streamreen.testing import caps_of, make_node
+from streamreen_face.clustering import Distances, WindowClusterer, temporal_clusters
 from streamreen_face.features import BINS, REGIONS, FeatureExtractor, appearance_distance, bin_weights, make_regions
 from streamreen_face.lbp import UNIFORM_TABLE, lbp4, lbp8
+from streamreen_face.match_nodes import Clusterer
 from streamreen_face.selection import SPREAD_FLOOR, RunningStats, expression_distance, motion_distance, select_frame
 
 from .synthetic import expression_images, portrait_landmarks
@@ -126,6 +129,53 @@ def test_small_window_bounds_the_wait_and_covers_everything():
     committed += wc.flush()
     assert committed[0][0] == 0 and committed[-1][1] == 59
     assert all(a[1] + 1 == b[0] for a, b in zip(committed, committed[1:]))
+
+
+def blocky_features(n, seed, dim=5):
+    """(n, dim) descriptors in runs of 1 to 8 near-equal frames."""
+    rng = np.random.default_rng(seed)
+    runs = rng.integers(1, 9, n)
+    return (np.repeat(rng.uniform(0, 1, (n, dim)), runs, axis=0)[:n] + rng.uniform(0, 0.02, (n, dim))).astype(np.float32)
+
+
+def test_distances_are_computed_only_near_the_diagonal():
+    feats = blocky_features(1500, seed=9)
+    pairs = []
+
+    def dist(a, b):
+        pairs.append(len(a) * len(b))
+        return np.abs(a[:, None] - b[None]).sum(-1) / 5
+
+    lazy = Distances(dist)
+    for f in feats:
+        lazy.append(f)
+    assert temporal_clusters(lazy) == temporal_clusters(dist(feats, feats))
+    assert sum(pairs[:-1]) < 40 * len(feats)  # the full matrix is 1500^2
+    assert np.allclose(lazy.block(700, 760), dist(feats[700:760], feats[700:760]), atol=1e-6)
+    lazy.drop(700)
+    assert len(lazy) == 800 and np.allclose(lazy.block(0, 5), dist(feats[700:705], feats[700:705]), atol=1e-6)
+
+
+@pytest.mark.parametrize("held_mb, window", [(3, 4), (2048, None)])
+def test_offline_clusterer_holds_at_most_held_mb_of_pictures(held_mb, window):
+    feats = blocky_features(60, seed=10, dim=len(bin_weights()))
+    image = np.zeros((512, 512, 3), np.uint8)  # 0.75 MiB: 3 MiB hold 4 pictures
+    frames = [Frame(image, i, i, meta={"lbp": f}) for i, f in enumerate(feats)]
+    node = make_node(Clusterer, {"held_mb": held_mb})
+    node.configure({"sink": caps_of(frames)})
+    assert node.lookahead() == (window or 60)
+    node.start()
+    out, longest = [], 0
+    for f in frames:
+        out += node.process(f, "sink")
+        longest = max(longest, f.index - (out[-1].index if out else -1))
+    out += node.flush()
+    assert [f.index for f in out] == list(range(60))
+    assert longest <= (window or 60)
+    if window is None:
+        assert longest == 60  # the whole video waits, clustered at its end
+        clusters = temporal_clusters(appearance_distance(feats, feats, bin_weights()))
+        assert [(f.meta["cluster_start"], f.meta["cluster_end"]) for f in out] == [c for c in clusters for _ in range(c[0], c[1] + 1)]
 
 
 def test_motion_distance_terms():
