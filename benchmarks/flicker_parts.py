@@ -22,7 +22,7 @@ import av
 import cv2
 import numpy as np
 
-from streamreen_face.evaluate import decode, hull, track
+from streamreen_face.evaluate import decode, inner_mask, track
 
 SPEED_BINS = (0, 2, 6, 12, 25, 1e9)
 SIGMAS = (1.5, 3.0, 6.0, 12.0)
@@ -48,7 +48,7 @@ def by_speed(target: list[np.ndarray], output: list[np.ndarray], landmarks) -> n
     for i in range(1, len(target) - 1):
         if landmarks[i] is None:
             continue
-        inner = hull(landmarks[i][17:68], target[i].shape[:2])
+        inner = inner_mask(landmarks[i], target[i].shape[:2])
         v = (flow.calc(target_grey[i + 1], target_grey[i - 1], None) / 2)[inner].mean(0)
         speed = float(np.linalg.norm(v))
         along = v / max(speed, 1e-9)
@@ -67,7 +67,7 @@ def by_band(target: list[np.ndarray], output: list[np.ndarray], landmarks, sigma
     for i in range(0, len(target), every):
         if landmarks[i] is None:
             continue
-        inner = hull(landmarks[i][17:68], target[i].shape[:2])
+        inner = inner_mask(landmarks[i], target[i].shape[:2])
         row = []
         for im in (target[i], output[i]):
             y = grey(im).astype(np.float32)

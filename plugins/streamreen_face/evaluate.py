@@ -18,6 +18,7 @@ mismatch           (self-reenactment, source and target the same file, with the 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +32,26 @@ from .layout import expression_measures, inter_ocular, jitter
 EMBED_FRAMES = 40
 
 
-def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
-    """Every ``every``-th frame of a video as (H, W, 3) uint8 RGB, upright as the decoder
-    node gives them."""
+def frames(path: str | Path, every: int = 1, count: int | None = None) -> Iterator[np.ndarray]:
+    """Every ``every``-th of the first ``count`` frames of a video as (H, W, 3) uint8 RGB,
+    upright as the decoder node gives them, one at a time."""
     with av.open(str(path)) as c:
-        return [upright(f) for i, f in enumerate(c.decode(video=0)) if i % every == 0]
+        for i, f in enumerate(c.decode(video=0)):
+            if count is not None and i >= count:
+                return
+            if i % every == 0:
+                yield upright(f)
+
+
+def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
+    """:func:`frames` as a list."""
+    return list(frames(path, every))
+
+
+def frame_count(path: str | Path) -> int:
+    """How many frames a video decodes to."""
+    with av.open(str(path)) as c:
+        return sum(1 for _ in c.decode(video=0))
 
 
 def frame_size(path: str | Path) -> tuple[int, int]:
@@ -49,16 +65,33 @@ def frame_size(path: str | Path) -> tuple[int, int]:
     raise ValueError(f"{path}: no video frame")
 
 
-def track(frames: list[np.ndarray]) -> list[np.ndarray | None]:
-    """dlib landmarks (68, 2) per frame (None without a face): a fit on every frame, no flow
-    correction, repeated pictures fitted again."""
+def tracked(images: Iterable[np.ndarray]) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """(image, dlib landmarks (68, 2) or None without a face) per image, as they come: a fit
+    on every frame, no flow correction, repeated pictures fitted again."""
     from streamreen import Frame
-    from streamreen.testing import run_node
+    from streamreen.testing import caps_of, make_node
 
     from .tracker_node import Tracker
 
-    out = run_node(Tracker, [Frame(im, i, i) for i, im in enumerate(frames)], {"correct": False, "repeat_tolerance": 0})
-    return [f.meta["landmarks"] for f in out]
+    node = make_node(Tracker, {"correct": False, "repeat_tolerance": 0})
+    started = False
+    try:
+        for i, im in enumerate(images):
+            frame = Frame(im, i, i)
+            if not started:
+                node.out_caps = node.configure({"sink": caps_of([frame])})
+                node.start()
+                started = True
+            for out in node.process(frame, "sink"):  # without flow correction no frame waits
+                yield out.image, out.meta["landmarks"]
+    finally:
+        if started:
+            node.stop()
+
+
+def track(images: Iterable[np.ndarray]) -> list[np.ndarray | None]:
+    """:func:`tracked`'s landmarks as a list."""
+    return [lm for _, lm in tracked(images)]
 
 
 class Embedder:
@@ -72,11 +105,10 @@ class Embedder:
         self._net = dlib.face_recognition_model_v1(models.face_recognition_model_location())
         self._predictor = dlib.shape_predictor(models.pose_predictor_model_location())
 
-    def mean(self, frames: list[np.ndarray], landmarks: list[np.ndarray | None]) -> np.ndarray | None:
-        """Mean embedding over the frames with a face (None when there is none)."""
+    def mean(self, faces: Iterable[tuple[np.ndarray, np.ndarray | None]]) -> np.ndarray | None:
+        """Mean embedding over the (image, landmarks) pairs with a face (None when there is none)."""
         vectors = []
-        step = max(1, len(frames) // EMBED_FRAMES)
-        for im, lm in list(zip(frames, landmarks))[::step]:
+        for im, lm in faces:
             if lm is None:
                 continue
             x0, y0 = lm.min(0)
@@ -115,23 +147,37 @@ def track_jitter(lms) -> float:
     return jitter(track_) if len(track_) >= 3 else float("nan")
 
 
-def flicker(frames, lms_for_mask) -> float:
-    diffs = []
-    for a, b, lm in zip(frames, frames[1:], lms_for_mask[1:]):
-        if lm is None:
-            continue
-        inner = hull(lm[17:68], a.shape[:2])
-        diffs.append(np.abs(b[inner].astype(np.int16) - a[inner]).mean())
-    return float(np.mean(diffs)) if diffs else float("nan")
+def inner_mask(lm: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool: the inner face (brows to chin, not the jaw line) of (68, 2) landmarks."""
+    return hull(lm[17:68], shape)
+
+
+def change(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
+    """Mean absolute difference of two (H, W, 3) uint8 frames where (H, W) ``mask`` is set."""
+    return float(np.abs(b[mask].astype(np.int16) - a[mask]).mean())
+
+
+def outside_error(target: np.ndarray, output: np.ndarray, target_lm: np.ndarray | None) -> float:
+    """Mean squared error of two (H, W, 3) uint8 frames outside the target's dilated face hull."""
+    outside = ~hull(target_lm, target.shape[:2], grow=0.3) if target_lm is not None else np.ones(target.shape[:2], bool)
+    return float(np.mean((target[outside].astype(np.float64) - output[outside]) ** 2))
+
+
+def psnr(mse: float) -> float:
+    return float("inf") if mse == 0 else float(10 * np.log10(255.0**2 / mse))
 
 
 def outside_psnr(target, output, target_lm) -> float:
-    errors = []
-    for t, o, lm in zip(target, output, target_lm):
-        outside = ~hull(lm, t.shape[:2], grow=0.3) if lm is not None else np.ones(t.shape[:2], bool)
-        errors.append(np.mean((t[outside].astype(np.float64) - o[outside]) ** 2))
-    mse = float(np.mean(errors))
-    return float("inf") if mse == 0 else float(10 * np.log10(255.0**2 / mse))
+    return psnr(float(np.mean([outside_error(t, o, lm) for t, o, lm in zip(target, output, target_lm)])))
+
+
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _ratio(a: float, b: float) -> float:
+    """a / b; NaN where b is 0 (a still target has no jitter or flicker to compare with)."""
+    return a / b if b else float("nan")
 
 
 def read_report(path: str | Path) -> list[dict[str, int]]:
@@ -160,15 +206,25 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     if sizes["target"] != sizes["output"]:
         (tw, th), (ow, oh) = sizes["target"], sizes["output"]
         raise ValueError(f"the output is {ow}x{oh} and the target {tw}x{th}: a reenactment keeps its target's size")
-    t_frames, o_frames = decode(target), decode(output)
-    n = min(len(t_frames), len(o_frames))
-    t_frames, o_frames = t_frames[:n], o_frames[:n]
-    t_lm, o_lm = track(t_frames), track(o_frames)
-    s_frames = decode(source)
-    s_frames = s_frames[:: max(1, len(s_frames) // EMBED_FRAMES)]
-    s_lm = track(s_frames)
+    # frame by frame, so that a long video is never held whole
+    t_lm, o_lm, t_changes, o_changes, errors = [], [], [], [], []
+    before = None
+    for (t_im, tl), (o_im, ol) in zip(tracked(frames(target)), tracked(frames(output))):
+        if before is not None and tl is not None:
+            inner = inner_mask(tl, t_im.shape[:2])
+            t_changes.append(change(before[0], t_im, inner))
+            o_changes.append(change(before[1], o_im, inner))
+        errors.append(outside_error(t_im, o_im, tl))
+        t_lm.append(tl)
+        o_lm.append(ol)
+        before = t_im, o_im
+    n = len(t_lm)
     embed = Embedder()
-    es, et, eo = embed.mean(s_frames, s_lm), embed.mean(t_frames, t_lm), embed.mean(o_frames, o_lm)
+    step = max(1, n // EMBED_FRAMES)
+    et = embed.mean(zip(frames(target, step, n), t_lm[::step]))
+    eo = embed.mean(zip(frames(output, step, n), o_lm[::step]))
+    s_frames = list(frames(source, max(1, frame_count(source) // EMBED_FRAMES)))
+    es = embed.mean(list(zip(s_frames, track(s_frames)))[:: max(1, len(s_frames) // EMBED_FRAMES)])
     identity = float("nan")
     if es is not None and et is not None and eo is not None and np.linalg.norm(et - es) > 1e-9:
         identity = 1 - float(np.linalg.norm(eo - es) / np.linalg.norm(et - es))
@@ -176,9 +232,9 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     figures: dict[str, Any] = {
         "identity_transfer": identity,
         "expr_corr": expression_correlation(t_lm, o_lm),
-        "jitter_ratio": track_jitter(o_lm) / track_jitter(t_lm),
-        "flicker_ratio": flicker(o_frames, t_lm) / flicker(t_frames, t_lm),
-        "outside_psnr": outside_psnr(t_frames, o_frames, t_lm),
+        "jitter_ratio": _ratio(track_jitter(o_lm), track_jitter(t_lm)),
+        "flicker_ratio": _ratio(_mean(o_changes), _mean(t_changes)),
+        "outside_psnr": psnr(_mean(errors)),
         "face_rate": (sum(o_lm[i] is not None for i in with_face) / len(with_face)) if with_face else float("nan"),
         "frames": n,
     }

@@ -93,13 +93,14 @@ def expression_images(noise_frames: bool = False):
     return {label: [jittered(v) for _ in range(16)] for label, v in enumerate(variants)}
 
 
-def write_video(path, images: list[np.ndarray], fps: int = 30, rotation: int = 0):
-    """Write RGB images as an H.264 MP4 (near-lossless), with a display rotation in degrees
-    counter-clockwise if asked (the images are stored as given); returns the path."""
+def write_video(path, images: list[np.ndarray], fps: int = 30, rotation: int = 0, crf: int = 12):
+    """Write RGB images as an H.264 MP4 (near-lossless; crf 0: the same picture decodes the
+    same every time), with a display rotation in degrees counter-clockwise if asked (the
+    images are stored as given); returns the path."""
     import av
 
     with av.open(str(path), "w") as out:
-        stream = out.add_stream("libx264", rate=fps, options={"crf": "12", "preset": "ultrafast"})
+        stream = out.add_stream("libx264", rate=fps, options={"crf": str(crf), "preset": "ultrafast"})
         stream.width, stream.height, stream.pix_fmt = images[0].shape[1], images[0].shape[0], "yuv420p"
         if rotation:
             stream.set_display_rotation(rotation)

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import run_cli
 from streamreen_face.commands import write_sheet
-from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr, track
+from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr, track, tracked
 from streamreen_face.sheet import face_crop, small_faces
 
 from .synthetic import moving_clip, portrait, portrait_landmarks, write_video
@@ -84,6 +84,28 @@ def test_mismatch_rate_and_expression_correlation():
     report = {"clusters": [{"start": 0, "end": 3, "source_frame": 2}, {"start": 4, "end": 6, "source_frame": 1}]}
     assert mismatch_rate(report) == 0.5
     assert math.isnan(expression_correlation([None] * 5, [None] * 5))
+
+
+def test_frames_are_tracked_as_they_come():
+    """eval streams the videos: a long one is never held whole."""
+    read = []
+
+    def images():
+        for i in range(4):
+            read.append(i)
+            yield portrait()
+
+    stream = tracked(images())
+    image, landmarks = next(stream)
+    assert read == [0] and image.shape == (512, 512, 3) and landmarks.shape == (68, 2)
+    assert len(list(stream)) == 3
+
+
+def test_a_still_target_has_no_jitter_or_flicker_to_compare_with(tmp_path):
+    still = write_video(tmp_path / "still.mp4", [portrait()] * 6, crf=0)
+    figures = evaluate(still, still, still)
+    assert math.isnan(figures["jitter_ratio"]) and math.isnan(figures["flicker_ratio"])
+    assert figures["face_rate"] == 1.0 and figures["frames"] == 6
 
 
 def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
