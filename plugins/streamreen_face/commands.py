@@ -103,35 +103,36 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
     target's faces are small (under a quarter of the frame's height) the target is shown
     whole and the faces cropped: target face, selected source face, result face. Returns
     the column titles."""
-    from .evaluate import decode, read_report, track
+    from .evaluate import frame_count, frames_at, read_report, track
     from .sheet import contact_sheet, face_crop, small_faces
 
-    t, o = decode(target), decode(output)
-    n = min(len(t), len(o))
-    picks = np.linspace(0, n - 1, rows).round().astype(int)
+    n = min(frame_count(target), frame_count(output))
+    picks = [int(i) for i in np.linspace(0, n - 1, rows).round()]
+    t, o = frames_at(target, picks), frames_at(output, picks)
     selected: dict[int, int] = {}
-    s_frames: list[np.ndarray] = []
-    if report and source:
+    with_source = bool(report and source)
+    if with_source:
         for c in read_report(report):
             for i in range(c["start"], c["end"] + 1):
                 selected[i] = c["source_frame"]
-        s_frames = decode(source)
+    wanted = [selected.get(i) for i in picks]
+    s = frames_at(source, [k for k in wanted if k is not None]) if with_source else {}
     targets = [t[i] for i in picks]
-    chosen = [s_frames[k] if k is not None and k < len(s_frames) else None for k in (selected.get(int(i)) for i in picks)]
+    chosen = [s.get(k) if k is not None else None for k in wanted]
     results = [o[i] for i in picks]
     faces = track(targets)
-    zoom = small_faces(faces, t[0].shape[0])
+    zoom = small_faces(faces, targets[0].shape[0])
     if zoom:
         found = [k for k, im in enumerate(chosen) if im is not None]
         for k, lm in zip(found, track([chosen[k] for k in found])):
             chosen[k] = face_crop(chosen[k], lm)
         results = [face_crop(im, lm) for im, lm in zip(results, faces)]
-    titles = (["target"] + ["target face"] * zoom + ["selected source"] * bool(s_frames)
+    titles = (["target"] + ["target face"] * zoom + ["selected source"] * with_source
               + ["result face" if zoom else "result"])
     lines = []
     for k, image in enumerate(targets):
         line = [image] + [face_crop(image, faces[k])] * zoom
-        if s_frames:
+        if with_source:
             line.append(chosen[k] if chosen[k] is not None else np.full_like(line[-1], 128))
         line.append(results[k])
         lines.append(line)

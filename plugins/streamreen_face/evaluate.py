@@ -48,6 +48,19 @@ def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
     return list(frames(path, every))
 
 
+def frames_at(path: str | Path, indices: Iterable[int]) -> dict[int, np.ndarray]:
+    """The frames at ``indices`` (those the video has), upright, decoding no further than the last."""
+    wanted = set(indices)
+    found = {}
+    with av.open(str(path)) as c:
+        for i, f in enumerate(c.decode(video=0)):
+            if i > max(wanted, default=-1):
+                break
+            if i in wanted:
+                found[i] = upright(f)
+    return found
+
+
 def frame_count(path: str | Path) -> int:
     """How many frames a video decodes to."""
     with av.open(str(path)) as c:

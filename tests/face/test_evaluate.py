@@ -9,7 +9,7 @@ import pytest
 
 from conftest import run_cli
 from streamreen_face.commands import write_sheet
-from streamreen_face.evaluate import evaluate, expression_correlation, mismatch_rate, outside_psnr, track, tracked
+from streamreen_face.evaluate import decode, evaluate, expression_correlation, frames_at, mismatch_rate, outside_psnr, track, tracked
 from streamreen_face.sheet import face_crop, small_faces
 
 from .synthetic import moving_clip, portrait, portrait_landmarks, write_video
@@ -99,6 +99,12 @@ def test_frames_are_tracked_as_they_come():
     image, landmarks = next(stream)
     assert read == [0] and image.shape == (512, 512, 3) and landmarks.shape == (68, 2)
     assert len(list(stream)) == 3
+
+
+def test_frames_at_picks_frames_without_keeping_the_rest(clip):
+    every = decode(clip)
+    picked = frames_at(clip, [7, 2, 2, 99])
+    assert sorted(picked) == [2, 7] and all(np.array_equal(picked[i], every[i]) for i in picked)
 
 
 def test_a_still_target_has_no_jitter_or_flicker_to_compare_with(tmp_path):
