@@ -13,6 +13,7 @@ from ._frame import CHANNEL_ORDER, EOS, Frame
 from ._graph import Graph, Link
 from ._load import launch_pipeline, load_pipeline
 from ._node import Node
+from ._progress import Console
 from ._props import NoProps, prop
 from ._registry import ENTRY_POINT_GROUP, Registry, default_registry
 from ._scheduler import Pipeline
@@ -27,6 +28,7 @@ __all__ = [
     "MESSAGE_KINDS",
     "Bus",
     "Caps",
+    "Console",
     "Frame",
     "Graph",
     "Link",

@@ -47,7 +47,7 @@ def _check_inputs(paths: dict[str, str | None]) -> str | None:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    from streamreen import MediaError, check_output_folder
+    from streamreen import Console, MediaError, Message, check_output_folder
 
     from .evaluate import evaluate, read_report
 
@@ -74,14 +74,21 @@ def evaluate_command(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"error: --report: {exc}", file=sys.stderr)
             return EXIT_USAGE
+    console, started = Console(), time.monotonic()
+
+    def progress(done: int, total: int | None) -> None:
+        console(Message("progress", "", data={"done": done, "total": total, "elapsed": time.monotonic() - started}))
+
     try:
-        figures = evaluate(args.source, args.target, args.output, args.report)
+        figures = evaluate(args.source, args.target, args.output, args.report, progress)
     except av.error.FFmpegError as exc:
         print(f"error: cannot evaluate: {exc.filename or ''}: {exc.strerror or exc} (is it a video file?)", file=sys.stderr)
         return EXIT_FAILURE
     except (MediaError, OSError, ValueError) as exc:
         print(f"error: cannot evaluate: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    finally:
+        console.close()
     print_figures(figures)
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))

@@ -18,7 +18,7 @@ mismatch           (self-reenactment, source and target the same file, with the 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -213,8 +213,18 @@ def mismatch_rate(report: dict[str, Any]) -> float:
     return sum(not c["start"] <= c["source_frame"] <= c["end"] for c in clusters) / len(clusters)
 
 
-def evaluate(source: str | Path, target: str | Path, output: str | Path, report: str | Path | None = None) -> dict[str, Any]:
-    """Every figure of the module doc as a dict (NaN where it cannot be measured)."""
+def stated_frames(path: str | Path) -> int | None:
+    """The frame count a video's header states (None when it states none)."""
+    with av.open(str(path)) as c:
+        return (c.streams.video[0].frames or None) if c.streams.video else None
+
+
+def evaluate(source: str | Path, target: str | Path, output: str | Path, report: str | Path | None = None,
+             progress: Callable[[int, int | None], None] | None = None) -> dict[str, Any]:
+    """Every figure of the module doc as a dict (NaN where it cannot be measured).
+
+    ``progress(done, total)`` is called after each measured frame pair (``total`` from the
+    headers, None when they do not say)."""
     sizes = {name: frame_size(path) for name, path in (("target", target), ("output", output))}
     if sizes["target"] != sizes["output"]:
         (tw, th), (ow, oh) = sizes["target"], sizes["output"]
@@ -222,6 +232,8 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     # frame by frame, so that a long video is never held whole
     t_lm, o_lm, t_changes, o_changes, errors = [], [], [], [], []
     before = None
+    stated = [stated_frames(target), stated_frames(output)]
+    total = min(stated) if all(stated) else None
     for (t_im, tl), (o_im, ol) in zip(tracked(frames(target)), tracked(frames(output))):
         if before is not None and tl is not None:
             inner = inner_mask(tl, t_im.shape[:2])
@@ -231,6 +243,8 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         t_lm.append(tl)
         o_lm.append(ol)
         before = t_im, o_im
+        if progress is not None:
+            progress(len(t_lm), total)
     n = len(t_lm)
     embed = Embedder()
     step = max(1, n // EMBED_FRAMES)

@@ -23,7 +23,9 @@ def clip(tmp_path_factory):
 
 
 def test_a_video_against_itself(clip):
-    figures = evaluate(clip, clip, clip)
+    calls = []
+    figures = evaluate(clip, clip, clip, progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(i, 12) for i in range(1, 13)]
     assert figures["expr_corr"] == pytest.approx(1.0)
     assert figures["jitter_ratio"] == pytest.approx(1.0)
     assert figures["flicker_ratio"] == pytest.approx(1.0)
