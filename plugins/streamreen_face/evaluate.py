@@ -51,10 +51,11 @@ def decode(path: str | Path, every: int = 1) -> list[np.ndarray]:
 def frames_at(path: str | Path, indices: Iterable[int]) -> dict[int, np.ndarray]:
     """The frames at ``indices`` (those the video has), upright, decoding no further than the last."""
     wanted = set(indices)
+    last = max(wanted, default=-1)
     found = {}
     with av.open(str(path)) as c:
         for i, f in enumerate(c.decode(video=0)):
-            if i > max(wanted, default=-1):
+            if i > last:
                 break
             if i in wanted:
                 found[i] = upright(f)
