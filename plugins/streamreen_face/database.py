@@ -233,10 +233,15 @@ def open_database(db: str, source: str, *, reference: int = 0, tracker: dict[str
 
 def build_database(source: str | Path, path: str | Path, *, reference: int = 0) -> None:
     """Run ``decoder ! tracker ! srcdb`` over ``source``, writing the database to ``path``."""
-    from streamreen import Pipeline, launch_pipeline
+    from streamreen import NodeError, Pipeline, PipelineError, launch_pipeline
 
-    graph = launch_pipeline(f"decoder location={_quote(source)} ! tracker ! srcdb location={_quote(path)} reference={reference}")
-    Pipeline(graph).run()
+    try:
+        graph = launch_pipeline(f"decoder location={_quote(source)} ! tracker ! srcdb location={_quote(path)} reference={reference}")
+        Pipeline(graph).run()
+    except NodeError as exc:
+        raise MediaError(f"cannot build the source database from {source}: {exc.cause}") from exc
+    except PipelineError as exc:
+        raise MediaError(f"cannot build the source database from {source}: {'; '.join(p.message for p in exc.problems)}") from exc
 
 
 def _quote(value: str | Path) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from streamreen import Caps, MediaError, Node, prop
+from streamreen_io import open_input
 
 from .database import check_version, open_database, read_header
 
@@ -23,6 +24,10 @@ def check_db_props(props: Any) -> None:
     if props.source:
         if not Path(props.source).is_file():
             raise ValueError(f"source video not found: {props.source}")
+        try:
+            open_input(props.source).close()
+        except MediaError as exc:
+            raise ValueError(f"source video: {exc}") from None
         return
     if not props.db:
         raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")

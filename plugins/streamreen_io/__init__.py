@@ -13,12 +13,12 @@ from .encoder import Encoder, UdpSink
 from .files import ImageSink, MetaSink, NullSink
 from .sidebyside import SideBySide
 from .testsrc import TestSrc
-from ._media import upright
+from ._media import open_input, upright
 from .webcam import Webcam
 
 NODES = (Decoder, Webcam, TestSrc, Encoder, UdpSink, ImageSink, MetaSink, NullSink, Identity, Tee, Queue, SideBySide)
 
-__all__ = ["NODES", "register", "upright"]
+__all__ = ["NODES", "open_input", "register", "upright"]
 
 
 def register(registry: Registry) -> None:

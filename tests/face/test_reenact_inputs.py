@@ -45,7 +45,17 @@ def test_source_without_a_face_is_a_clear_error(tmp_path):
     target = write_video(tmp_path / "t.mp4", [f.image for f in moving_clip(6)[0]])
     r = run_cli("run", str(REENACT), f"source={noface}", f"target={target}", f"output={tmp_path}/o.mp4",
                 env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
-    assert r.returncode == 1 and "no usable face frame in the source video" in r.stderr
+    assert r.returncode == 1 and f"cannot build the source database from {noface}: no usable face frame in the source video" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o.mp4").exists()
+
+
+def test_a_source_that_is_no_video_is_refused_before_the_run(tmp_path):
+    notes = tmp_path / "me.mp4"
+    notes.write_text("not a video")
+    target = write_video(tmp_path / "t.mp4", [f.image for f in moving_clip(6)[0]])
+    r = run_cli("run", str(REENACT), f"source={notes}", f"target={target}", f"output={tmp_path}/o.mp4",
+                env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
+    assert r.returncode == 2 and f"node 'feat': source video: {notes} is not a video file" in r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "o.mp4").exists()
 
 
