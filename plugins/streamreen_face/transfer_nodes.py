@@ -178,12 +178,21 @@ class Blender(Node):
     inputs = {"sink": Caps(meta=frozenset({"transfer"}))}
     Props = BlenderProps
 
+    def start(self) -> None:
+        self._frames = self._blended = 0
+
     def process(self, frame: Frame, pad: str) -> Frame:
+        self._frames += 1
         transfer = frame.meta.get("transfer")
         if transfer is None or not transfer["seam"].any():
             return frame
-        out = frame.replace(image=composite(frame.image, transfer, self.props.feather, self.props.color_space))
-        return out
+        self._blended += 1
+        return frame.replace(image=composite(frame.image, transfer, self.props.feather, self.props.color_space))
+
+    def flush(self) -> None:
+        passed = self._frames - self._blended
+        self.post("info", f"reenacted {self._blended} of {self._frames} frames"
+                  + (f"; {passed} without a usable face passed unchanged" if passed else ""))
 
 
 def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0, color_space: str = "perceptual") -> np.ndarray:

@@ -177,3 +177,13 @@ def test_a_still_photo_as_the_source(tmp_path):
     assert len(out) == 8
     assert {f.meta["source_frame"] for f in out} == {0}
     assert all(f.meta["transfer"] is not None and not np.array_equal(f.image, o.image) for f, o in zip(out, original))
+
+
+def test_the_blender_says_how_many_frames_it_reenacted(source, tmp_path):
+    faces = [f.image for f in moving_clip(8)[0]]
+    target = write_video(tmp_path / "t.mp4", faces[:4] + [np.full_like(faces[0], 90)] * 3 + faces[4:])
+    pipeline = Pipeline(load_pipeline(REENACT, {"source": str(source), "target": str(target), "output": str(tmp_path / "o.mp4")}))
+    said = []
+    pipeline.bus.subscribe(lambda m: said.append(m.text), kinds=["info"])
+    pipeline.run()
+    assert "reenacted 8 of 11 frames; 3 without a usable face passed unchanged" in said
