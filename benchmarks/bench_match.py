@@ -5,8 +5,9 @@
 
 Self-reenactment: each clip is matched against itself through ``pipelines/match.yaml``; a
 mismatch is a cluster whose selected source frame lies outside the cluster. Speed: feature
-extraction per frame, clustering per frame (offline and windowed) and of a 6000-frame target, and per cluster the
-selection against a 300-frame source. Exits non-zero when a target is missed.
+extraction per frame, clustering per frame (offline and windowed) and of a 6000-frame
+target, per cluster the selection against a 300-frame source, and a target frame's
+distances to longer sources. Exits non-zero when a target is missed.
 
 ``--drop``: the live chain instead (causal tracker, window 10), run offline with that share
 of the frames removed at random before tracking, as a loaded machine drops them; it prints
@@ -35,6 +36,7 @@ from streamreen_face.selection import select_frame
 ROOT = Path(__file__).resolve().parents[1]
 VIDEOS = ROOT.parent / "shared" / "data" / "videos"
 LONG = 6000  # frames of a long target (the clip's descriptors repeated), clustered offline
+LONG_SOURCES = (1800, 9000)  # frames of a one-minute and a five-minute source at 30 fps
 CLIPS = ["d0.mp4", "d3.mp4", "d6.mp4", "d9.mp4", "d10.mp4", "d11.mp4", "d12.mp4", "s13.mp4", "s18.mp4"]
 
 
@@ -89,6 +91,12 @@ def speed(clip: Path) -> dict[str, float]:
     windowed = cluster(feats, 15)[1] / n
     offline /= n
     long_target = cluster(np.resize(db.features, (LONG, db.features.shape[1])), 10**9)[1]
+    long_sources = {}
+    for m in LONG_SOURCES:  # one target frame against a longer source (the clip repeated)
+        long_index = DistanceIndex(np.resize(db.features, (m, db.features.shape[1])), w)
+        t0 = time.perf_counter()
+        long_index.query(feats[:50])
+        long_sources[m] = (time.perf_counter() - t0) / 50
     positions = db.positions[:n]
     index = DistanceIndex(feats, w)
     t0 = time.perf_counter()
@@ -102,7 +110,7 @@ def speed(clip: Path) -> dict[str, float]:
         chosen = select_frame(rows, None if prev is None else mean - mean_prev, positions, prev)
         prev, mean_prev = chosen.source, mean
     per_cluster = (time.perf_counter() - t0) / len(clusters)
-    return {"features": features, "offline": offline, "windowed": windowed, "long": long_target, "selection": per_cluster,
+    return {"features": features, "offline": offline, "windowed": windowed, "long": long_target, "long_sources": long_sources, "selection": per_cluster,
             "select_only": per_cluster - rows_time / len(clusters), "rows_per_frame": rows_time / n,
             "source": n, "clusters": len(clusters)}
 
@@ -125,6 +133,7 @@ def main() -> int:
     print(f"  features {1e3 * s['features']:.2f} ms/frame (target <= 2)")
     print(f"  clustering offline {1e3 * s['offline']:.3f} ms/frame, window 15 {1e3 * s['windowed']:.3f} ms/frame (target <= 1)")
     print(f"  clustering a {LONG}-frame target offline (the clip repeated): {s['long']:.2f} s")
+    print("  one target frame's distances to a source of " + ", ".join(f"{m} frames {1e3 * t:.2f} ms" for m, t in s["long_sources"].items()))
     print(f"  selection {1e3 * s['select_only']:.2f} ms/cluster once the cluster's distances to the source are known (target <= 2); "
           f"those distances {1e3 * s['rows_per_frame']:.2f} ms per target frame, computed as each frame arrives; "
           f"both together {1e3 * s['selection']:.2f} ms/cluster")
