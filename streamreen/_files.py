@@ -8,9 +8,11 @@ from pathlib import Path
 
 
 def part_path(location: str | os.PathLike[str]) -> Path:
-    """The temporary name an output is written under until it is complete (hidden, beside it)."""
+    """The temporary name an output is written under until it is complete (hidden, beside
+    it, and this process's own: two runs writing one file, say the same cached database,
+    never write into each other's)."""
     path = Path(location)
-    return path.with_name(f".{path.name}.part")
+    return path.with_name(f".{path.name}.{os.getpid()}.part")
 
 
 def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:

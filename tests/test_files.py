@@ -1,5 +1,9 @@
 """The core's output-file helpers."""
 
+import os
+import subprocess
+import sys
+
 import pytest
 
 from streamreen import check_output_folder, part_path, write_atomic
@@ -10,7 +14,14 @@ def test_write_atomic_leaves_only_the_finished_file(tmp_path):
     write_atomic(target, '{"a": 1}')
     write_atomic(tmp_path / "blob.bin", b"\x00\x01")
     assert target.read_text() == '{"a": 1}' and (tmp_path / "blob.bin").read_bytes() == b"\x00\x01"
-    assert part_path(target) == tmp_path / ".report.json.part" and not list(tmp_path.glob(".*.part"))
+    assert part_path(target) == tmp_path / f".report.json.{os.getpid()}.part" and not list(tmp_path.glob(".*.part"))
+
+
+def test_two_processes_never_share_a_temporary_name(tmp_path):
+    target = tmp_path / "cache.srcdb"
+    other = subprocess.run([sys.executable, "-c", f"from streamreen import part_path; print(part_path({str(target)!r}))"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert other != str(part_path(target)) and other.startswith(str(tmp_path / ".cache.srcdb."))
 
 
 def test_check_output_folder(tmp_path):
