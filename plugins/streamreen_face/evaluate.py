@@ -18,6 +18,7 @@ mismatch           (self-reenactment, source and target the same file, with the 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -139,7 +140,9 @@ def hull(points: np.ndarray, shape: tuple[int, int], grow: float = 0.0) -> np.nd
     cv2.fillConvexPoly(mask, cv2.convexHull(np.round(points).astype(np.int32)), 1)
     if grow:
         r = max(1, int(grow * float(inter_ocular(points))))
-        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+        x, y, w, h = cv2.boundingRect(mask)  # dilated only around the hull: the rest stays 0
+        box = (slice(max(0, y - r), y + h + r), slice(max(0, x - r), x + w + r))
+        mask[box] = cv2.dilate(mask[box], cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
     return mask > 0
 
 
@@ -168,13 +171,20 @@ def inner_mask(lm: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 def change(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
     """Mean absolute difference of two (H, W, 3) uint8 frames where (H, W) ``mask`` is set."""
-    return float(np.abs(b[mask].astype(np.int16) - a[mask]).mean())
+    count = int(mask.sum())
+    return int(cv2.absdiff(a, b)[mask].sum(dtype=np.int64)) / (3 * count) if count else float("nan")
 
 
 def outside_error(target: np.ndarray, output: np.ndarray, target_lm: np.ndarray | None) -> float:
-    """Mean squared error of two (H, W, 3) uint8 frames outside the target's dilated face hull."""
-    outside = ~hull(target_lm, target.shape[:2], grow=0.3) if target_lm is not None else np.ones(target.shape[:2], bool)
-    return float(np.mean((target[outside].astype(np.float64) - output[outside]) ** 2))
+    """Mean squared error of two (H, W, 3) uint8 frames outside the target's dilated face hull
+    (summed in integers: the whole frame, less the smaller inside)."""
+    squares = np.square(cv2.absdiff(target, output), dtype=np.uint16)
+    total, count = int(squares.sum(dtype=np.int64)), squares.shape[0] * squares.shape[1]
+    if target_lm is not None:
+        inside = hull(target_lm, target.shape[:2], grow=0.3)
+        total -= int(squares[inside].sum(dtype=np.int64))
+        count -= int(inside.sum())
+    return total / (3 * count) if count else float("nan")
 
 
 def psnr(mse: float) -> float:
@@ -186,6 +196,8 @@ def outside_psnr(target, output, target_lm) -> float:
 
 
 def _mean(values: list[float]) -> float:
+    """The mean of the values that are not NaN (NaN when none is)."""
+    values = [v for v in values if not math.isnan(v)]
     return float(np.mean(values)) if values else float("nan")
 
 

@@ -9,7 +9,8 @@ import pytest
 
 from conftest import run_cli
 from streamreen_face.commands import write_sheet
-from streamreen_face.evaluate import decode, evaluate, expression_correlation, frames_at, mismatch_rate, outside_psnr, track, tracked
+from streamreen_face.evaluate import (change, decode, evaluate, expression_correlation, frames_at, hull, mismatch_rate, outside_error,
+                                     outside_psnr, track, tracked)
 from streamreen_face.sheet import face_crop, small_faces
 
 from .synthetic import moving_clip, portrait, portrait_landmarks, write_video
@@ -80,6 +81,18 @@ def test_outside_psnr_ignores_the_face_only():
     assert math.isinf(outside_psnr(t, o, [lm]))
     o[0][0:4, 60:64] = 0  # outside: counted
     assert outside_psnr(t, o, [lm]) < 40
+
+
+def test_frame_differences_match_a_plain_reference():
+    rng = np.random.default_rng(1)
+    a, b = rng.integers(0, 256, (2, 80, 90, 3), dtype=np.uint8)
+    lm = portrait_landmarks()[:, :2] * 0.12 + 10
+    inner = hull(lm[17:68], a.shape[:2])
+    outside = ~hull(lm, a.shape[:2], grow=0.3)
+    assert change(a, b, inner) == np.abs(b[inner].astype(float) - a[inner]).mean()
+    assert outside_error(a, b, lm) == np.mean((a[outside].astype(float) - b[outside]) ** 2)
+    assert outside_error(a, b, None) == np.mean((a.astype(float) - b) ** 2)
+    assert math.isnan(change(a, b, np.zeros(a.shape[:2], bool)))
 
 
 def test_mismatch_rate_and_expression_correlation():
