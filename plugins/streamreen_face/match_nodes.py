@@ -139,7 +139,7 @@ class Features(DatabaseNode):
 
 @dataclass
 class ClustererProps:
-    window: int = prop(0, min=0, doc="frames in the sliding lookahead window; 0: cluster the whole video at its end (offline)")
+    window: int = prop(0, min=0, doc="frames in the sliding lookahead window; 0: offline, the whole video at its end (up to held_mb of pictures)")
     held_mb: int = prop(2048, min=1, doc="offline: megabytes of pictures held at most; a longer target is clustered in windows of that many frames (clusters change only at window ends)")
     stop: str = prop("exhausted", choices=STOP_RULES, doc="end when no pair can merge (exhausted) or at the first pair that fails (first-failure, the paper's wording)")
 
