@@ -247,7 +247,12 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     before = None
     stated = [stated_frames(target), stated_frames(output)]
     total = min(stated) if all(stated) else None
+    # the frames to embed, kept on the way when the headers tell how many there will be
+    guess = max(1, total // EMBED_FRAMES) if total else None
+    kept: list[tuple[np.ndarray, np.ndarray]] = []
     for (t_im, tl), (o_im, ol) in zip(tracked(frames(target)), tracked(frames(output))):
+        if guess and len(t_lm) % guess == 0 and len(kept) <= 2 * EMBED_FRAMES:
+            kept.append((t_im, o_im))
         if before is not None and tl is not None:
             inner = inner_mask(tl, t_im.shape[:2])
             t_changes.append(change(before[0], t_im, inner))
@@ -261,8 +266,12 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     n = len(t_lm)
     embed = Embedder()
     step = max(1, n // EMBED_FRAMES)
-    et = embed.mean(zip(frames(target, step, n), t_lm[::step]))
-    eo = embed.mean(zip(frames(output, step, n), o_lm[::step]))
+    if step == guess and len(kept) == len(t_lm[::step]):
+        t_embed, o_embed = (im for im, _ in kept), (im for _, im in kept)
+    else:  # the headers were wrong or silent: read the videos again for those frames
+        t_embed, o_embed = frames(target, step, n), frames(output, step, n)
+    et = embed.mean(zip(t_embed, t_lm[::step]))
+    eo = embed.mean(zip(o_embed, o_lm[::step]))
     s_frames = list(frames(source, max(1, frame_count(source) // EMBED_FRAMES)))
     es = embed.mean(list(zip(s_frames, track(s_frames)))[:: max(1, len(s_frames) // EMBED_FRAMES)])
     identity = float("nan")

@@ -122,6 +122,21 @@ def test_frames_at_picks_frames_without_keeping_the_rest(clip):
     assert sorted(picked) == [2, 7] and all(np.array_equal(picked[i], every[i]) for i in picked)
 
 
+def test_figures_do_not_depend_on_the_header_stating_the_frame_count(tmp_path):
+    """An MP4 states its frame count, so eval keeps the frames to embed on the way; an
+    MPEG-TS does not, so it reads them again: the same figures either way."""
+    frames, _ = moving_clip(12, dx=1.0, dy=0.4)
+    a = [f.image for f in frames]
+    b = [cv2.flip(im, 1) for im in a]
+    c = [cv2.convertScaleAbs(x, alpha=0.9, beta=12) for x in a]
+    figures = {}
+    for ext in ("mp4", "ts"):
+        paths = [write_video(tmp_path / f"{name}.{ext}", ims) for name, ims in (("s", a), ("t", b), ("o", c))]
+        figures[ext] = evaluate(*paths)
+    assert json.dumps(figures["mp4"]) == json.dumps(figures["ts"])
+    assert not any(math.isnan(v) for v in figures["mp4"].values())
+
+
 def test_a_still_target_has_no_jitter_or_flicker_to_compare_with(tmp_path):
     still = write_video(tmp_path / "still.mp4", [portrait()] * 6, crf=0)
     figures = evaluate(still, still, still)
