@@ -7,7 +7,7 @@ entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
-from ._files import check_output_folder, part_path, write_atomic
+from ._files import check_output_folder, part_path, stale_parts, write_atomic
 from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
 from ._frame import CHANNEL_ORDER, EOS, Frame
 from ._graph import Graph, Link
@@ -53,6 +53,7 @@ __all__ = [
     "part_path",
     "prop",
     "run_graph_cli",
+    "stale_parts",
     "write_atomic",
 ]
 

@@ -3,6 +3,7 @@ when complete. Shared by every node and command that writes a file."""
 
 from __future__ import annotations
 
+import glob
 import os
 from pathlib import Path
 
@@ -13,6 +14,31 @@ def part_path(location: str | os.PathLike[str]) -> Path:
     never write into each other's)."""
     path = Path(location)
     return path.with_name(f".{path.name}.{os.getpid()}.part")
+
+
+def stale_parts(location: str | os.PathLike[str], suffix: str = ".part") -> list[Path]:
+    """The temporary names of ``location`` (:func:`part_path`, or another ``suffix``) left by
+    processes that are no longer running: a run that was killed before it could finish.
+    Empty where processes cannot be probed (not POSIX)."""
+    if os.name != "posix":
+        return []
+    path = Path(location)
+    found = []
+    for part in path.parent.glob(f".{glob.escape(path.name)}.*{suffix}"):
+        pid = part.name[len(path.name) + 2:-len(suffix)]
+        if pid.isdigit() and not _running(int(pid)):
+            found.append(part)
+    return sorted(found)
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:

@@ -88,6 +88,12 @@ def clip_with_audio(tmp_path: Path) -> Path:
     return make_clip(tmp_path / "clip_audio.mp4", audio=True)
 
 
+def exited_pid() -> int:
+    """The process id of a process that has finished (to stand for a killed run)."""
+    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=True)
+    return int(done.stdout)
+
+
 def run_cli(*args: str, timeout: float = 120, cwd: Path | None = None, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     """Run ``python -m streamreen ARGS`` and return the finished process."""
     full_env = {**os.environ, **(env or {})}

@@ -6,7 +6,8 @@ import sys
 
 import pytest
 
-from streamreen import check_output_folder, part_path, write_atomic
+from conftest import exited_pid
+from streamreen import check_output_folder, part_path, stale_parts, write_atomic
 
 
 def test_write_atomic_leaves_only_the_finished_file(tmp_path):
@@ -22,6 +23,17 @@ def test_two_processes_never_share_a_temporary_name(tmp_path):
     other = subprocess.run([sys.executable, "-c", f"from streamreen import part_path; print(part_path({str(target)!r}))"],
                            capture_output=True, text=True, check=True).stdout.strip()
     assert other != str(part_path(target)) and other.startswith(str(tmp_path / ".cache.srcdb."))
+
+
+@pytest.mark.skipif(os.name != "posix", reason="processes are probed with POSIX signals")
+def test_stale_parts_are_those_of_processes_no_longer_running(tmp_path):
+    target = tmp_path / "out[1].mp4"
+    gone = exited_pid()
+    dead = tmp_path / f".out[1].mp4.{gone}.part"
+    for name in (dead.name, part_path(target).name, f".out[1].mp4.{gone}.remux", f".other.mp4.{gone}.part", ".out[1].mp4.x.part"):
+        (tmp_path / name).write_bytes(b"")
+    assert stale_parts(target) == [dead]
+    assert stale_parts(target, ".remux") == [tmp_path / f".out[1].mp4.{gone}.remux"]
 
 
 def test_check_output_folder(tmp_path):

@@ -1,15 +1,21 @@
 """The I/O nodes against real files: timing, audio, odd sizes, atomic outputs, bad media."""
 
 import json
+import os
+import signal
 import socket
+import struct
+import subprocess
+import sys
 import threading
+import time
 from fractions import Fraction
 
 import av
 import numpy as np
 import pytest
 
-from conftest import footage, make_clip, probe
+from conftest import footage, make_clip, probe, run_cli
 from streamreen import MediaError, Pipeline, PipelineError, launch_pipeline
 from streamreen.testing import make_frames, run_graph, run_node
 from streamreen_io.decoder import Decoder
@@ -97,6 +103,77 @@ def test_encoder_keeps_audio_in_sync(clip_with_audio, tmp_path):
         vdur = float(v.duration * v.time_base)
         adur = float(a.duration * a.time_base)
     assert abs(vdur - adur) < 0.1
+
+
+def top_level_boxes(path) -> list[str]:
+    """The types of an MP4 file's top-level boxes, in order."""
+    data, boxes, at = path.read_bytes(), [], 0
+    while at + 8 <= len(data):
+        size, kind = struct.unpack(">I4s", data[at:at + 8])
+        boxes.append(kind.decode("latin-1"))
+        at += size or len(data)
+    return boxes
+
+
+def decodable_frames(path) -> int:
+    """Video frames decoded from the start of a file until it ends or breaks off."""
+    n = 0
+    try:
+        with av.open(str(path)) as c:
+            for _ in c.decode(video=0):
+                n += 1
+    except av.error.FFmpegError:
+        pass
+    return n
+
+
+def test_encoder_writes_a_regular_mp4_with_the_streams_own_timing(clip_with_audio, tmp_path):
+    out = tmp_path / "out.mp4"
+    Pipeline(launch_pipeline(f"decoder location={clip_with_audio} ! encoder location={out}")).run()
+    boxes = top_level_boxes(out)
+    assert "moov" in boxes and "moof" not in boxes, boxes  # recorded in fragments, then made regular
+    with av.open(str(out)) as c:
+        video = c.streams.video[0]
+        assert video.frames == 30 and video.start_time == 0
+        audio = [p.pts for p in c.demux(audio=0) if p.dts is not None]
+    assert audio[0] == 0 and len(set(np.diff(audio))) == 1, audio[:4]
+
+
+def test_a_failed_remux_leaves_the_fragmented_recording_in_place(clip, tmp_path, monkeypatch):
+    import streamreen_io.encoder as encoder
+
+    def fail(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(encoder, "remux", fail)
+    out = tmp_path / "out.mp4"
+    pipeline = Pipeline(launch_pipeline(f"decoder location={clip} ! encoder location={out}"))
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    pipeline.run()
+    assert probe(out)["video"] == 30 and "moof" in top_level_boxes(out)
+    assert any("left in fragments" in w and "No space left" in w for w in warnings), warnings
+    assert not list(tmp_path.glob(".*.part")) and not list(tmp_path.glob(".*.remux"))
+
+
+@pytest.mark.skipif(os.name != "posix", reason="SIGKILL and probing processes are POSIX")
+@pytest.mark.parametrize("ext", ["mp4", "mkv"])
+def test_a_killed_run_leaves_a_playable_recording_that_the_next_run_names(tmp_path, ext):
+    out = tmp_path / f"out.{ext}"
+    proc = subprocess.Popen([sys.executable, "-m", "streamreen", "launch", f"testsrc count=0 live=true ! encoder location={out}", "-q"],
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".*.part")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    (part,) = tmp_path.glob(".*.part")
+    assert not out.exists()
+    assert decodable_frames(part) >= 30  # all but the last second of about three
+    again = run_cli("launch", f"testsrc count=5 ! encoder location={out}")
+    assert again.returncode == 0 and probe(out)["video"] == 5, again.stderr
+    assert f"{part} was left by an earlier run" in again.stderr and part.exists()
 
 
 def test_encoder_without_audio_flag(clip_with_audio, tmp_path):

@@ -44,7 +44,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import MediaError, part_path
+from streamreen import MediaError, part_path, stale_parts
 
 from .layout import inter_ocular
 
@@ -128,7 +128,10 @@ class SourceDatabase:
         return pos
 
     def save(self, path: str | Path) -> None:
-        """Write atomically (temporary name, then rename)."""
+        """Write atomically (temporary name, then rename), removing what builds that were
+        killed before they finished left of theirs."""
+        for left in stale_parts(path):
+            left.unlink(missing_ok=True)
         part = part_path(path)
         arrays = {name: getattr(self, name) for name in ARRAYS}
         header = np.frombuffer(json.dumps(self.header).encode(), np.uint8)

@@ -13,6 +13,13 @@ import numpy as np
 from streamreen import MediaError, media_error
 
 _FORMATS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
+# Muxer options that keep a file playable up to its last second if the process dies before
+# closing it (SIGKILL, out of memory, power loss): MP4 and MOV in one-second fragments,
+# Matroska in one-second clusters, each flushed to disk when written. A fragmented MP4 is
+# made a regular one by :func:`remux` once it is complete.
+FRAGMENTED = ("mp4", "mov")
+_FRAGMENTS = {"movflags": "frag_keyframe+empty_moov+delay_moov+default_base_moof", "frag_duration": "1000000", "flush_packets": "1"}
+RECOVERABLE = {"mp4": _FRAGMENTS, "mov": _FRAGMENTS, "matroska": {"cluster_time_limit": "1000", "flush_packets": "1"}}
 PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow")
 
 
@@ -69,6 +76,19 @@ def even_size(image: np.ndarray) -> np.ndarray:
     if h % 2 == 0 and w % 2 == 0:
         return image
     return np.pad(image, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+
+
+def remux(source: str | os.PathLike[str], target: str | os.PathLike[str], fmt: str) -> None:
+    """Copy the video and audio packets of ``source`` unchanged into a new ``fmt`` file at
+    ``target``: a fragmented MP4 recording made a regular one."""
+    with av.open(str(source)) as inp, av.open(str(target), "w", format=fmt) as out:
+        wanted = [s for s in inp.streams if s.type in ("video", "audio")]
+        streams = {s.index: out.add_stream_from_template(s) for s in wanted}
+        for packet in inp.demux(wanted):
+            if packet.dts is None:  # the demuxer's end-of-stream marker
+                continue
+            packet.stream = streams[packet.stream.index]
+            out.mux(packet)
 
 
 class VideoWriter:

@@ -6,9 +6,11 @@ import os
 from dataclasses import dataclass
 from fractions import Fraction
 
-from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop
+import av
 
-from ._media import PRESETS, VideoWriter, output_format
+from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, stale_parts
+
+from ._media import FRAGMENTED, PRESETS, RECOVERABLE, VideoWriter, output_format, remux
 
 
 @dataclass
@@ -24,8 +26,11 @@ class Encoder(Node):
 
     The file is written under a temporary name beside the target and renamed when it is
     complete, so the output name never holds a half-written file. An interrupted or failed
-    run still finalizes what was encoded into a playable file. Odd frame sizes are padded
-    by one repeated row/column (4:2:0 needs even sides).
+    run still finalizes what was encoded into a playable file. A process killed outright
+    leaves the temporary file, playable up to its last second: MP4 and MOV are recorded in
+    one-second fragments (made a regular file when complete), MKV in one-second clusters.
+    The next run writing the same file says where such a leftover is. Odd frame sizes are
+    padded by one repeated row/column (4:2:0 needs even sides).
     """
 
     type_name = "encoder"
@@ -42,9 +47,15 @@ class Encoder(Node):
         return None
 
     def start(self) -> None:
-        self._part = part_path(self.props.location)
+        location = self.props.location
+        for left in stale_parts(location, ".remux"):  # a killed run's unfinished copy of its recording
+            left.unlink(missing_ok=True)
+        for left in stale_parts(location):
+            self.post("warning", f"{left} was left by an earlier run that was stopped before it finished: "
+                                 f"it plays up to its last second; rename it to keep it")
+        self._part = part_path(location)
         self._writer = VideoWriter(str(self._part), self._format, rate=self._rate, crf=self.props.crf,
-                                   preset=self.props.preset, audio_from=self._audio)
+                                   preset=self.props.preset, options=RECOVERABLE[self._format], audio_from=self._audio)
 
     def process(self, frame: Frame, pad: str) -> None:
         first = self._writer.frames == 0
@@ -59,12 +70,30 @@ class Encoder(Node):
             self._part.unlink(missing_ok=True)
             raise
         if wrote:
-            os.replace(self._part, self.props.location)
+            self._finish()
             audio = f", {self._writer.audio_packets} audio packets" if self._writer.audio_packets else ""
             self.post("info", f"wrote {self.props.location} ({self._writer.frames} frames{audio})")
         else:
             self._part.unlink(missing_ok=True)
             self.post("warning", f"no frame reached the encoder; {self.props.location} was not written")
+
+    def _finish(self) -> None:
+        """Put the recording in place, as a regular file."""
+        location = self.props.location
+        if self._format not in FRAGMENTED:
+            os.replace(self._part, location)
+            return
+        regular = self._part.with_suffix(".remux")
+        try:
+            remux(self._part, regular, self._format)
+        except (av.error.FFmpegError, OSError) as exc:
+            regular.unlink(missing_ok=True)
+            os.replace(self._part, location)
+            self.post("warning", f"{location} is left in fragments, which players play as well; "
+                                 f"making it a regular file failed: {exc}")
+            return
+        os.replace(regular, location)
+        self._part.unlink()
 
 
 @dataclass
