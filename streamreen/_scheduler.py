@@ -157,6 +157,7 @@ class Pipeline:
         self._aborted = threading.Event()
         self._error: NodeError | None = None
         self._error_lock = threading.Lock()
+        self._reported: set[tuple[str, str, str]] = set()
         self._latencies: list[float] = []
         self._ran = False
         self._runtimes = self._wire()
@@ -312,6 +313,10 @@ class Pipeline:
         with self._error_lock:
             if self._error is None:
                 self._error = error
+            said = (rt.node.name, type(exc).__name__, str(exc))
+            if said in self._reported:  # a node failing again the same way, e.g. in stop after process
+                return
+            self._reported.add(said)
         self.bus.post(Message("error", str(error), rt.node.name, {"traceback": tb, "frame": frame, "during": during}))
         self._stopping.set()
         if during == "process":

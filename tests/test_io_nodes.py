@@ -156,6 +156,32 @@ def test_a_failed_remux_leaves_the_fragmented_recording_in_place(clip, tmp_path,
     assert not list(tmp_path.glob(".*.part")) and not list(tmp_path.glob(".*.remux"))
 
 
+def test_a_full_disk_keeps_what_was_recorded(tmp_path, monkeypatch):
+    from streamreen_io._media import VideoWriter
+
+    write, close = VideoWriter.write, VideoWriter.close
+
+    def write_until_full(self, *args):
+        if self.frames == 90:
+            raise OSError(28, "No space left on device")
+        write(self, *args)
+
+    def close_on_full(self):
+        close(self)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(VideoWriter, "write", write_until_full)
+    monkeypatch.setattr(VideoWriter, "close", close_on_full)
+    out = tmp_path / "out.mp4"
+    pipeline = Pipeline(launch_pipeline(f"testsrc count=300 ! encoder location={out}"))
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.text), kinds=["warning"])
+    with pytest.raises(Exception, match="No space left"):
+        pipeline.run()
+    assert decodable_frames(out) >= 60 and any("holds what was written before the failure" in w for w in warnings)
+    assert not list(tmp_path.glob(".*.part"))
+
+
 @pytest.mark.skipif(os.name != "posix", reason="SIGKILL and probing processes are POSIX")
 @pytest.mark.parametrize("ext", ["mp4", "mkv"])
 def test_a_killed_run_leaves_a_playable_recording_that_the_next_run_names(tmp_path, ext):

@@ -102,6 +102,38 @@ def test_failure_names_node_and_frame_and_still_stops_everything():
     assert err.report.nodes[1].frames_in >= 8
 
 
+@dataclass
+class FullProps:
+    stop_error: str = prop("No space left on device", doc="what stop fails with")
+
+
+class Full(Node):
+    """Fails on frame 2 and again when stopped, as a writer on a full disk does."""
+
+    type_name = "full"
+    Props = FullProps
+
+    def process(self, frame, pad):
+        if frame.index == 2:
+            raise OSError(28, "No space left on device")
+        return frame
+
+    def stop(self):
+        raise OSError(28, self.props.stop_error)
+
+
+@pytest.mark.parametrize("stop_error, reported", [("No space left on device", 1), ("Bad file descriptor", 2)])
+def test_a_node_failing_again_the_same_way_in_stop_is_reported_once(stop_error, reported):
+    reg = default_registry().copy()
+    reg.add(Full)
+    pipeline = Pipeline(launch_pipeline(f"testsrc count=10 ! full stop_error='{stop_error}' ! nullsink", registry=reg))
+    errors = []
+    pipeline.bus.subscribe(lambda m: errors.append(m.text), kinds=["error"])
+    with pytest.raises(NodeError, match="at frame 2"):
+        pipeline.run()
+    assert len(errors) == reported, errors
+
+
 def test_flush_runs_at_end_of_stream():
     Lifecycle.calls = []
     reg = default_registry().copy()

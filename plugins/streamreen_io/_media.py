@@ -78,6 +78,16 @@ def even_size(image: np.ndarray) -> np.ndarray:
     return np.pad(image, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
 
 
+def plays(location: str | os.PathLike[str]) -> bool:
+    """True when a video frame can be decoded from the file."""
+    try:
+        with av.open(str(location)) as container:
+            next(container.decode(video=0))
+    except (av.error.FFmpegError, OSError, StopIteration, IndexError):
+        return False
+    return True
+
+
 def remux(source: str | os.PathLike[str], target: str | os.PathLike[str], fmt: str) -> None:
     """Copy the video and audio packets of ``source`` unchanged into a new ``fmt`` file at
     ``target``: a fragmented MP4 recording made a regular one."""

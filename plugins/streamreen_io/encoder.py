@@ -10,7 +10,7 @@ import av
 
 from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, stale_parts
 
-from ._media import FRAGMENTED, PRESETS, RECOVERABLE, VideoWriter, output_format, remux
+from ._media import FRAGMENTED, PRESETS, RECOVERABLE, VideoWriter, output_format, plays, remux
 
 
 @dataclass
@@ -29,7 +29,8 @@ class Encoder(Node):
     run still finalizes what was encoded into a playable file. A process killed outright
     leaves the temporary file, playable up to its last second: MP4 and MOV are recorded in
     one-second fragments (made a regular file when complete), MKV in one-second clusters.
-    The next run writing the same file says where such a leftover is. Odd frame sizes are
+    The next run writing the same file says where such a leftover is; when writing the file
+    itself fails (a full disk), what of it plays is kept under its name. Odd frame sizes are
     padded by one repeated row/column (4:2:0 needs even sides).
     """
 
@@ -67,7 +68,7 @@ class Encoder(Node):
         try:
             wrote = self._writer.close()
         except Exception:
-            self._part.unlink(missing_ok=True)
+            self._salvage()
             raise
         if wrote:
             self._finish()
@@ -76,6 +77,14 @@ class Encoder(Node):
         else:
             self._part.unlink(missing_ok=True)
             self.post("warning", f"no frame reached the encoder; {self.props.location} was not written")
+
+    def _salvage(self) -> None:
+        """After writing the file itself failed (a full disk): keep what of it plays, if any."""
+        if self._writer.frames and plays(self._part):
+            os.replace(self._part, self.props.location)
+            self.post("warning", f"{self.props.location} holds what was written before the failure; its end is cut off")
+        else:
+            self._part.unlink(missing_ok=True)
 
     def _finish(self) -> None:
         """Put the recording in place, as a regular file."""
