@@ -42,12 +42,19 @@ def _running(pid: int) -> bool:
 
 
 def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:
-    """Write ``data`` under :func:`part_path`, then rename it to ``location``."""
+    """Write ``data`` under :func:`part_path`, then rename it to ``location``. A failed write
+    (a full disk) leaves neither, and its OSError names ``location``."""
     part = part_path(location)
-    if isinstance(data, str):
-        part.write_text(data, encoding="utf-8")
-    else:
-        part.write_bytes(data)
+    try:
+        if isinstance(data, str):
+            part.write_text(data, encoding="utf-8")
+        else:
+            part.write_bytes(data)
+    except BaseException as exc:
+        part.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno, exc.strerror, str(location)) from exc
+        raise
     os.replace(part, location)
 
 

@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -16,6 +17,18 @@ def test_write_atomic_leaves_only_the_finished_file(tmp_path):
     write_atomic(tmp_path / "blob.bin", b"\x00\x01")
     assert target.read_text() == '{"a": 1}' and (tmp_path / "blob.bin").read_bytes() == b"\x00\x01"
     assert part_path(target) == tmp_path / f".report.json.{os.getpid()}.part" and not list(tmp_path.glob(".*.part"))
+
+
+def test_a_failed_write_leaves_neither_file(tmp_path, monkeypatch):
+    def full_disk(self, data):
+        with open(self, "wb") as f:
+            f.write(data[:2])
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", full_disk)
+    with pytest.raises(OSError, match="No space left on device: '.*/blob.bin'"):
+        write_atomic(tmp_path / "blob.bin", b"\x00\x01\x02")
+    assert not list(tmp_path.iterdir())
 
 
 def test_two_processes_never_share_a_temporary_name(tmp_path):

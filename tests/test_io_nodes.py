@@ -270,6 +270,29 @@ def test_imagesink_and_metasink(tmp_path):
     assert lines[2] == {"index": 2, "pts": 2, "time": pytest.approx(2 / 30), "landmarks": [[0.0, 1.0], [2.0, 3.0]], "label": "x"}
 
 
+def test_a_full_disk_leaves_no_half_written_metadata(tmp_path, monkeypatch):
+    import streamreen_io.files as files
+
+    class FullDisk:
+        def __init__(self, *args, **kwargs):
+            self._file, self._lines = open(*args, **kwargs), 0
+
+        def write(self, text):
+            self._lines += 1
+            if self._lines > 5:
+                raise OSError(28, "No space left on device")
+            self._file.write(text)
+
+        def close(self):
+            self._file.close()
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(files, "open", FullDisk, raising=False)
+    with pytest.raises(Exception, match="No space left"):
+        Pipeline(launch_pipeline(f"testsrc count=20 ! metasink location={tmp_path}/m.jsonl")).run()
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("location, message", [
     ("frames.png", "needs one printf field"),
     ("f_%03d.bmp", "must end in .png or .jpg"),

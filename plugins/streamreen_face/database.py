@@ -32,6 +32,7 @@ error, never overwritten.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import threading
@@ -44,7 +45,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import MediaError, part_path, stale_parts
+from streamreen import MediaError, stale_parts, write_atomic
 
 from .layout import inter_ocular
 
@@ -132,12 +133,11 @@ class SourceDatabase:
         killed before they finished left of theirs."""
         for left in stale_parts(path):
             left.unlink(missing_ok=True)
-        part = part_path(path)
         arrays = {name: getattr(self, name) for name in ARRAYS}
         header = np.frombuffer(json.dumps(self.header).encode(), np.uint8)
-        with open(part, "wb") as f:
-            np.savez(f, header=header, **arrays)
-        os.replace(part, path)
+        data = io.BytesIO()
+        np.savez(data, header=header, **arrays)
+        write_atomic(path, data.getvalue())
 
 
 def read_header(path: str | Path) -> dict[str, Any]:

@@ -97,7 +97,11 @@ class MetaSink(Node):
         self.written += 1
 
     def stop(self) -> None:
-        self._file.close()
+        try:
+            self._file.close()
+        except BaseException:
+            self._part.unlink(missing_ok=True)
+            raise
         os.replace(self._part, self.props.location)
 
 
