@@ -59,7 +59,10 @@ def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:
 
 
 def check_output_folder(location: str | os.PathLike[str], what: str = "output") -> None:
-    """ValueError when the folder ``location`` would be written into is missing or read-only."""
+    """ValueError when the folder ``location`` would be written into is missing or read-only,
+    or when ``location`` is itself a folder."""
+    if Path(location).is_dir():
+        raise ValueError(f"{what} is a folder, not a file: {location}")
     folder = Path(location).resolve().parent
     if not folder.is_dir():
         raise ValueError(f"{what} folder does not exist: {folder}")

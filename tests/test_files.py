@@ -51,5 +51,8 @@ def test_stale_parts_are_those_of_processes_no_longer_running(tmp_path):
 
 def test_check_output_folder(tmp_path):
     check_output_folder(tmp_path / "x.mp4")
+    (tmp_path / "taken.mp4").mkdir()
+    with pytest.raises(ValueError, match="output is a folder, not a file: .*taken.mp4"):
+        check_output_folder(tmp_path / "taken.mp4")
     with pytest.raises(ValueError, match="report folder does not exist"):
         check_output_folder(tmp_path / "missing" / "r.json", "report")

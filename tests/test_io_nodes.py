@@ -231,6 +231,17 @@ def test_encoder_writes_under_a_temporary_name_until_done(tmp_path):
     assert out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_an_output_name_taken_while_running_keeps_the_recording(tmp_path):
+    out = tmp_path / "out.mp4"
+    pipeline = Pipeline(launch_pipeline(f"testsrc count=60 ! identity sleep=2 ! encoder location={out}"))
+    pipeline.bus.subscribe(lambda m: out.mkdir(exist_ok=True), kinds=["progress"])
+    with pytest.raises(Exception, match="cannot put .*out.mp4 in place \\(the recording is kept as .*\\.part\\)") as info:
+        pipeline.run(progress_interval=0.02)
+    (part,) = tmp_path.glob(".*.part")
+    assert str(part) in str(info.value) and probe(part)["video"] == 60
+    assert not list(tmp_path.glob(".*.remux"))
+
+
 def test_failed_run_leaves_a_playable_file_and_no_partial(tmp_path):
     out = tmp_path / "out.mp4"
     with pytest.raises(Exception):

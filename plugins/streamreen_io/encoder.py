@@ -8,7 +8,7 @@ from fractions import Fraction
 
 import av
 
-from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, stale_parts
+from streamreen import Caps, Frame, Node, check_output_folder, media_error, part_path, prop, stale_parts
 
 from ._media import FRAGMENTED, PRESETS, RECOVERABLE, VideoWriter, output_format, plays, remux
 
@@ -101,7 +101,11 @@ class Encoder(Node):
             self.post("warning", f"{location} is left in fragments, which players play as well; "
                                  f"making it a regular file failed: {exc}")
             return
-        os.replace(regular, location)
+        try:
+            os.replace(regular, location)
+        except OSError as exc:
+            regular.unlink(missing_ok=True)
+            raise media_error(f"cannot put {location} in place (the recording is kept as {self._part})", exc) from exc
         self._part.unlink()
 
 
