@@ -135,15 +135,17 @@ def coerce(info: PropInfo, value: Any) -> Any:
         else:
             result = base(value)
     except (ValueError, TypeError, ZeroDivisionError):
-        raise ValueError(f"expected {info.type_name}, found {value!r}") from None
+        wanted = "a number or a fraction such as 30000/1001" if base is Fraction else info.type_name
+        raise ValueError(f"expected {wanted}, found {value!r}") from None
     if info.choices is not None and result not in info.choices:
         allowed = ", ".join(str(c) for c in info.choices)
         hint = did_you_mean(str(result), [str(c) for c in info.choices])
         raise ValueError(f"expected one of {allowed}, found {result!r}" + (f"; {hint}" if hint else ""))
+    shown = str(result) if isinstance(result, Fraction) else repr(result)
     if info.min is not None and result < info.min:
-        raise ValueError(f"expected at least {info.min:g}, found {result!r}")
+        raise ValueError(f"expected at least {info.min:g}, found {shown}")
     if info.max is not None and result > info.max:
-        raise ValueError(f"expected at most {info.max:g}, found {result!r}")
+        raise ValueError(f"expected at most {info.max:g}, found {shown}")
     return result
 
 

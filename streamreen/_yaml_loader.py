@@ -79,6 +79,8 @@ def parse_yaml(text: str, file: str = "<string>") -> PipelineSpec:
     """Parse pipeline YAML text (see the module docstring); problems go to ``spec.problems``."""
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
+        if root is not None:  # refuse tags the safe loader cannot construct (``!!python/...``) here, with their line
+            yaml.SafeLoader("").construct_object(root, deep=True)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark else None
@@ -130,7 +132,10 @@ def _read_params(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
 
 
 def _read_nodes(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
-    for name, value_node, line in r.mapping(node, "'nodes'"):
+    items = r.mapping(node, "'nodes'")
+    if isinstance(node, yaml.MappingNode) and not items:
+        r.problem("'nodes' is empty: a pipeline needs at least a source and a sink", _line(node))
+    for name, value_node, line in items:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_-]*", name):
             r.problem(f"node name '{name}' must start with a letter and hold only letters, digits, _ and -", line)
             continue

@@ -355,9 +355,11 @@ def test_webcam_opencv_backend_reads_a_fake_device(clip):
     assert all(f.capture_time is not None for f in frames) and frames[0].image.shape == (48, 64, 3)
 
 
-def test_decoder_node_error_for_missing_file():
-    node = Decoder(Decoder.Props(location="/no/such.mp4"))
-    with pytest.raises(MediaError, match="input file not found"):
+@pytest.mark.parametrize("location, message", [("/no/such.mp4", "input file not found: /no/such.mp4"),
+                                               ("", "no input given: the location is empty")])
+def test_decoder_node_error_for_missing_file(location, message):
+    node = Decoder(Decoder.Props(location=location))
+    with pytest.raises(MediaError, match=message):
         node.configure({})
 
 

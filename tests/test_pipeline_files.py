@@ -63,6 +63,16 @@ def test_empty_file(tmp_path):
     assert "empty" in problems(tmp_path, "")[0]
 
 
+def test_a_tag_the_safe_loader_refuses_is_invalid_yaml_with_its_line(tmp_path):
+    found = problems(tmp_path, "nodes:\n  a: {type: testsrc, count: !!python/object/apply:os.system [ls]}\n")
+    assert found == [f"{tmp_path / 'p.yaml'}:2: not valid YAML: could not determine a constructor for the tag "
+                     "'tag:yaml.org,2002:python/object/apply:os.system'"]
+
+
+def test_no_nodes(tmp_path):
+    assert problems(tmp_path, "nodes: {}\n") == [f"{tmp_path / 'p.yaml'}:1: 'nodes' is empty: a pipeline needs at least a source and a sink"]
+
+
 def test_all_problems_in_one_pass_with_lines_and_hints(tmp_path):
     text = """\
     nodes:

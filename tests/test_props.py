@@ -1,4 +1,5 @@
 import re
+import dataclasses
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -54,7 +55,8 @@ def test_coerce_accepts(name, value, expected):
         ("ratio", -1, "expected at least 0"),
         ("flag", "maybe", "expected bool, found 'maybe'"),
         ("name", "c", "expected one of a, b, found 'c'"),
-        ("rate", "x/y", "expected Fraction"),
+        ("rate", "x/y", "expected a number or a fraction such as 30000/1001, found 'x/y'"),
+        ("rate", "1/0", "expected a number or a fraction such as 30000/1001, found '1/0'"),
         ("path", None, "expected str, found nothing"),
         ("path", [1], "expected str, found [1]"),
     ],
@@ -62,6 +64,14 @@ def test_coerce_accepts(name, value, expected):
 def test_coerce_rejects(name, value, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         coerce(INFOS[name], value)
+
+
+def test_a_fraction_out_of_bounds_reads_as_written():
+    info = dataclasses.replace(INFOS["rate"], min=1)
+    with pytest.raises(ValueError, match=re.escape("expected at least 1, found 0")):
+        coerce(info, "0")
+    with pytest.raises(ValueError, match=re.escape("found 1/2")):
+        coerce(info, "1/2")
 
 
 def test_build_props_reports_every_problem_with_lines():

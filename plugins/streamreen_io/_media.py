@@ -30,6 +30,8 @@ def is_url(location: str) -> bool:
 
 def open_input(location: str, **options: Any) -> av.container.InputContainer:
     """Open a media file or URL for reading; MediaError says why it cannot be opened."""
+    if not location:
+        raise MediaError("no input given: the location is empty")
     if not is_url(location) and not os.path.exists(location):
         raise MediaError(f"input file not found: {location}")
     if not is_url(location) and os.path.isdir(location):
