@@ -17,6 +17,8 @@ import av
 import cv2
 import numpy as np
 
+from streamreen import write_atomic
+
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
@@ -49,7 +51,7 @@ def _check_inputs(paths: dict[str, str | None]) -> str | None:
 def evaluate_command(args: argparse.Namespace) -> int:
     from streamreen import Console, MediaError, Message, check_output_folder
 
-    from .evaluate import evaluate, read_report
+    from .evaluate import check_videos, evaluate, read_report
 
     problem = _check_inputs({"source": args.source, "target": args.target, "output": args.output, "report": args.report})
     if problem:
@@ -74,6 +76,11 @@ def evaluate_command(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"error: --report: {exc}", file=sys.stderr)
             return EXIT_USAGE
+    try:
+        check_videos(args.source, args.target, args.output)
+    except (MediaError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     console, started = Console(), time.monotonic()
 
     def progress(done: int, total: int | None) -> None:
@@ -91,7 +98,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
         console.close()
     print_figures(figures)
     if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=1))
+        write_atomic(args.json, json.dumps(figures, indent=1))
     if args.sheet:
         write_sheet(args.target, args.output, args.sheet, args.source, args.report)
         print(f"wrote {args.sheet}", file=sys.stderr)
@@ -143,8 +150,10 @@ def write_sheet(target: str, output: str, path: str, source: str | None = None, 
             line.append(chosen[k] if chosen[k] is not None else np.full_like(line[-1], 128))
         line.append(results[k])
         lines.append(line)
-    if not cv2.haveImageWriter(path) or not cv2.imwrite(path, cv2.cvtColor(contact_sheet(lines, titles), cv2.COLOR_RGB2BGR)):
-        raise OSError(f"cannot write the contact sheet {path} (a .png or .jpg name in a writable folder?)")
+    ok, data = cv2.imencode(Path(path).suffix, cv2.cvtColor(contact_sheet(lines, titles), cv2.COLOR_RGB2BGR)) if cv2.haveImageWriter(path) else (False, None)
+    if not ok:
+        raise OSError(f"cannot write the contact sheet {path} (a .png or .jpg name?)")
+    write_atomic(path, data.tobytes())
     return titles
 
 

@@ -26,7 +26,9 @@ from typing import Any
 import av
 import cv2
 import numpy as np
-from streamreen_io import upright
+
+from streamreen import MediaError, media_error
+from streamreen_io import open_input, upright
 
 from .layout import expression_measures, inter_ocular, jitter
 
@@ -70,14 +72,24 @@ def frame_count(path: str | Path) -> int:
 
 
 def frame_size(path: str | Path) -> tuple[int, int]:
-    """(width, height) of a video's first frame, upright."""
-    with av.open(str(path)) as c:
-        if not c.streams.video:
-            raise ValueError(f"{path}: no video stream")
-        for frame in c.decode(video=0):
-            h, w = upright(frame).shape[:2]
-            return w, h
-    raise ValueError(f"{path}: no video frame")
+    """(width, height) of a video's first frame, upright; MediaError when it cannot be read."""
+    with open_input(str(path)) as c:
+        try:
+            for frame in c.decode(video=0):
+                h, w = upright(frame).shape[:2]
+                return w, h
+        except av.error.FFmpegError as exc:
+            raise media_error(f"{path}: cannot decode its first frame", exc) from exc
+    raise MediaError(f"{path}: no video frame")
+
+
+def check_videos(source: str | Path, target: str | Path, output: str | Path) -> None:
+    """Before any measuring: MediaError when a video cannot be read, ValueError when the
+    output is not the target's size."""
+    frame_size(source)
+    (tw, th), (ow, oh) = frame_size(target), frame_size(output)
+    if (tw, th) != (ow, oh):
+        raise ValueError(f"the output is {ow}x{oh} and the target {tw}x{th}: a reenactment keeps its target's size")
 
 
 def tracked(images: Iterable[np.ndarray]) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
@@ -238,10 +250,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
 
     ``progress(done, total)`` is called after each measured frame pair (``total`` from the
     headers, None when they do not say)."""
-    sizes = {name: frame_size(path) for name, path in (("target", target), ("output", output))}
-    if sizes["target"] != sizes["output"]:
-        (tw, th), (ow, oh) = sizes["target"], sizes["output"]
-        raise ValueError(f"the output is {ow}x{oh} and the target {tw}x{th}: a reenactment keeps its target's size")
+    check_videos(source, target, output)
     # frame by frame, so that a long video is never held whole
     t_lm, o_lm, t_changes, o_changes, errors = [], [], [], [], []
     before = None

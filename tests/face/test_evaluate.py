@@ -170,15 +170,17 @@ def test_eval_refuses_an_output_of_another_size(clip, tmp_path):
     frames, _ = moving_clip(3)
     other = write_video(tmp_path / "other.mp4", [f.image[:480] for f in frames])
     r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(other))
-    assert r.returncode == 1 and "the output is 512x480 and the target 512x512" in r.stderr
+    assert r.returncode == 2 and "the output is 512x480 and the target 512x512" in r.stderr
     assert "Traceback" not in r.stderr
 
 
-def test_eval_on_a_file_that_is_not_a_video(clip, tmp_path):
+@pytest.mark.parametrize("which", ["source", "target", "output"])
+def test_eval_on_a_file_that_is_not_a_video_stops_before_measuring(clip, tmp_path, which):
     bad = tmp_path / "notes.mp4"
     bad.write_text("not a video")
-    r = run_cli("eval", "--source", str(clip), "--target", str(bad), "--output", str(clip))
-    assert r.returncode == 1 and "is it a video file?" in r.stderr and "Traceback" not in r.stderr
+    paths = {"source": clip, "target": clip, "output": clip, which: bad}
+    r = run_cli("eval", *[a for k, v in paths.items() for a in (f"--{k}", str(v))])
+    assert r.returncode == 2 and r.stderr.strip() == f"error: {bad} is not a video file this build of FFmpeg can read (Invalid data found when processing input)"
 
 
 def test_demo_refuses_an_unwritable_folder(tmp_path):
