@@ -5,6 +5,7 @@ validation, a threaded scheduler, a bus. Nodes come from plugins (``streamreen.n
 entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 """
 
+from ._args import at_least
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
 from ._files import check_output_folder, part_path, stale_parts, write_atomic
@@ -45,6 +46,7 @@ __all__ = [
     "Registry",
     "RunReport",
     "StreamreenError",
+    "at_least",
     "check_output_folder",
     "default_registry",
     "launch_pipeline",

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 from pathlib import Path
 
+from ._args import at_least
 from ._bus import Message
 from ._dot import write_graph
 from ._errors import NodeError, PipelineError, PluginError, StreamreenError
@@ -47,7 +48,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 def _run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stats", action="store_true", help="print a per-node table and the latency distribution at the end")
     p.add_argument("--max-latency", type=_latency, metavar="MS", help="live latency budget (default 500 ms for live pipelines)")
-    p.add_argument("--queue-size", type=int, metavar="N", help="frames per link queue (default 4, live 2)")
+    p.add_argument("--queue-size", type=at_least(1, int), metavar="N", help="frames per link queue (default 4, live 2)")
     p.add_argument("--report", metavar="FILE", help="write the nodes' reports as JSON (one node: its report; several: by node name)")
     _common(p)
 

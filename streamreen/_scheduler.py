@@ -152,6 +152,8 @@ class Pipeline:
                     graph.file,
                 )
             )
+        if queue_size is not None and queue_size < 1:
+            raise ValueError(f"queue_size must be at least 1, found {queue_size}")
         self.queue_size = queue_size or (LIVE_QUEUE_SIZE if self.live else DEFAULT_QUEUE_SIZE)
         self._stopping = threading.Event()
         self._aborted = threading.Event()

@@ -44,6 +44,11 @@ def test_run_yaml_with_params(clip, tmp_path):
     (["inspect", "encodr"], "did you mean 'encoder'?"),
     (["launch", "testsrc", "--max-latency", "soon"], "expected milliseconds"),
     (["frobnicate"], "invalid choice"),
+    (["launch", "testsrc ! nullsink", "--queue-size", "-1"], "argument --queue-size: expected at least 1, found -1"),
+    (["launch", "testsrc ! nullsink", "--queue-size", "two"], "argument --queue-size: expected a whole number, found 'two'"),
+    (["demo", "--seconds", "-1"], "argument --seconds: expected at least 1, found -1"),
+    (["bench", "--live-seconds", "0"], "argument --live-seconds: expected at least 1, found 0"),
+    (["bench", "--window", "0"], "argument --window: expected at least 1, found 0"),
     (["launch", "testsrc count=2 ! metasink location=m.jsonl", "--report", "m.jsonl"], "--report m.jsonl is the file node 'metasink0' writes"),
 ])
 def test_bad_usage_exits_2_with_a_message_and_no_traceback(args, message, tmp_path):

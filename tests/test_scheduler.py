@@ -134,6 +134,12 @@ def test_a_node_failing_again_the_same_way_in_stop_is_reported_once(stop_error, 
     assert len(errors) == reported, errors
 
 
+@pytest.mark.parametrize("size", [0, -1])
+def test_a_queue_size_under_one_is_refused(size):
+    with pytest.raises(ValueError, match=f"queue_size must be at least 1, found {size}"):
+        Pipeline(launch_pipeline("testsrc count=3 ! nullsink"), queue_size=size)
+
+
 def test_flush_runs_at_end_of_stream():
     Lifecycle.calls = []
     reg = default_registry().copy()

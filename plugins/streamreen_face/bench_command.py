@@ -13,6 +13,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from streamreen import at_least
+
 EXIT_OK, EXIT_USAGE = 0, 2
 
 
@@ -23,9 +25,9 @@ def setup(subparsers) -> None:
                                           "target, the speed-up over a single-threaded run, and live-mode latency and drops.")
     p.add_argument("--source", help="the user's source video (default: a built-in 10 s performance)")
     p.add_argument("--target", help="the target video (default: a built-in 512x512 performance)")
-    p.add_argument("--live-seconds", type=float, default=60.0, help="length of the live run (the target looped, 640x480 at 30 fps)")
-    p.add_argument("--window", type=int, default=10, help="clustering window of the live run")
-    p.add_argument("--max-latency", type=float, default=600.0, help="live latency budget in ms")
+    p.add_argument("--live-seconds", type=at_least(1.0), default=60.0, help="length of the live run (the target looped, 640x480 at 30 fps)")
+    p.add_argument("--window", type=at_least(1, int), default=10, help="clustering window of the live run")
+    p.add_argument("--max-latency", type=at_least(1.0), default=600.0, help="live latency budget in ms")
     p.add_argument("--skip-live", action="store_true", help="file mode only")
     p.add_argument("--skip-single", action="store_true", help="no single-threaded run")
     p.set_defaults(handler=bench)

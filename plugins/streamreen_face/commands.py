@@ -17,7 +17,7 @@ import av
 import cv2
 import numpy as np
 
-from streamreen import write_atomic
+from streamreen import at_least, write_atomic
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -28,7 +28,7 @@ def setup(subparsers) -> None:
                               description="Animate a portrait shipped with scikit-image into a source and a target performance, "
                                           "reenact the target with the source's face, and write the video, the figures and a contact sheet.")
     p.add_argument("--output-dir", default="streamreen-demo", help="where to write everything (default: ./streamreen-demo)")
-    p.add_argument("--seconds", type=float, default=6.0, help="length of the target performance")
+    p.add_argument("--seconds", type=at_least(1.0), default=6.0, help="length of the target performance (at least 1)")
     p.set_defaults(handler=demo)
 
     p = subparsers.add_parser("eval", help="quality figures of a reenactment", description="Measure a reenactment against its source and target.")
