@@ -83,6 +83,8 @@ class Tracker(Node):
             raise ValueError(f"backend=onnx needs onnx_model, an ONNX file; found {p.onnx_model!r}")
         if p.select == "id" and p.track_id is None:
             raise ValueError("select=id needs track_id")
+        if p.min_key_gap > p.max_key_gap:
+            raise ValueError(f"min_key_gap ({p.min_key_gap}) must not exceed max_key_gap ({p.max_key_gap})")
         live = bool(caps["sink"].extra.get("live"))
         self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
         out = super().configure(caps)
@@ -147,10 +149,11 @@ class Tracker(Node):
         return out
 
     def _report(self, frame: Frame, obs: Observation) -> None:
+        face = f"face {self.props.track_id}" if self.props.select == "id" else "face"
         if not obs.found and not self._lost:
-            self.post("info", f"no face from frame {frame.index}")
+            self.post("info", f"no {face} from frame {frame.index}")
         elif obs.found and self._lost:
-            self.post("info", f"face found again at frame {frame.index}")
+            self.post("info", f"{face} found again at frame {frame.index}")
         elif obs.cut:
             self.post("info", f"scene cut at frame {frame.index}")
         self._lost = not obs.found

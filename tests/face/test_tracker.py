@@ -5,13 +5,13 @@ import cv2
 import numpy as np
 import pytest
 
-from streamreen import PipelineError, launch_pipeline
+from streamreen import Pipeline, PipelineError, launch_pipeline
 from streamreen.testing import caps_of, make_node, run_node
 from streamreen_face.layout import inter_ocular, jitter
 from streamreen_face.tracker_node import FACE_KEYS, Tracker
 from streamreen_face.tracking import fit_confidence, shrink, thumbnail
 
-from .synthetic import apply, frames_of, moving_clip, portrait
+from .synthetic import apply, frames_of, moving_clip, portrait, write_video
 
 
 def landmarks(out):
@@ -172,10 +172,21 @@ def test_lookahead_depends_on_mode():
     ("testsrc ! tracker select=id ! nullsink", "select=id needs track_id"),
     ("testsrc ! tracker r=0 ! nullsink", "expected at least 1"),
     ("testsrc ! tracker select=biggest ! nullsink", "expected one of largest, central, id"),
+    ("testsrc ! tracker min_key_gap=40 max_key_gap=10 ! nullsink", r"min_key_gap \(40\) must not exceed max_key_gap \(10\)"),
 ])
 def test_bad_properties(line, message):
     with pytest.raises(PipelineError, match=message):
         launch_pipeline(line)
+
+
+def test_following_an_id_that_is_not_there_says_which(tmp_path):
+    frames, _ = moving_clip(3)
+    clip = write_video(tmp_path / "clip.mp4", [f.image for f in frames])
+    pipeline = Pipeline(launch_pipeline(f"decoder location={clip} ! tracker select=id track_id=5 ! nullsink"))
+    said = []
+    pipeline.bus.subscribe(lambda m: said.append(m.text), kinds=["info"])
+    pipeline.run()
+    assert "no face 5 from frame 0" in said
 
 
 def run_counting_held(props, frames):
