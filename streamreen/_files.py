@@ -43,7 +43,10 @@ def _running(pid: int) -> bool:
 
 def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:
     """Write ``data`` under :func:`part_path`, then rename it to ``location``. A failed write
-    (a full disk) leaves neither, and its OSError names ``location``."""
+    (a full disk) leaves neither, and its OSError names ``location``; what killed writers of
+    ``location`` left (:func:`stale_parts`) is removed."""
+    for left in stale_parts(location):
+        left.unlink(missing_ok=True)
     part = part_path(location)
     try:
         if isinstance(data, str):

@@ -19,6 +19,13 @@ def test_write_atomic_leaves_only_the_finished_file(tmp_path):
     assert part_path(target) == tmp_path / f".report.json.{os.getpid()}.part" and not list(tmp_path.glob(".*.part"))
 
 
+def test_write_atomic_removes_what_killed_writers_left(tmp_path):
+    left = tmp_path / f".report.json.{exited_pid()}.part"
+    left.write_text('{"half": ')
+    write_atomic(tmp_path / "report.json", "{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.json"]
+
+
 def test_a_failed_write_leaves_neither_file(tmp_path, monkeypatch):
     def full_disk(self, data):
         with open(self, "wb") as f:

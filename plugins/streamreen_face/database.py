@@ -45,7 +45,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import MediaError, stale_parts, write_atomic
+from streamreen import MediaError, write_atomic
 
 from .layout import inter_ocular
 
@@ -129,10 +129,8 @@ class SourceDatabase:
         return pos
 
     def save(self, path: str | Path) -> None:
-        """Write atomically (temporary name, then rename), removing what builds that were
-        killed before they finished left of theirs."""
-        for left in stale_parts(path):
-            left.unlink(missing_ok=True)
+        """Write atomically (``streamreen.write_atomic``: temporary name, then rename; what
+        builds killed before they finished left is removed)."""
         arrays = {name: getattr(self, name) for name in ARRAYS}
         header = np.frombuffer(json.dumps(self.header).encode(), np.uint8)
         data = io.BytesIO()
