@@ -15,7 +15,7 @@ import av
 import numpy as np
 import pytest
 
-from conftest import footage, make_clip, probe, run_cli
+from conftest import exited_pid, footage, make_clip, probe, run_cli
 from streamreen import MediaError, Pipeline, PipelineError, launch_pipeline
 from streamreen.testing import make_frames, run_graph, run_node
 from streamreen_io.decoder import Decoder
@@ -279,6 +279,13 @@ def test_imagesink_and_metasink(tmp_path):
     assert np.array_equal(back, frames[1].image)
     lines = [json.loads(line) for line in (tmp_path / "m.jsonl").read_text().splitlines()]
     assert lines[2] == {"index": 2, "pts": 2, "time": pytest.approx(2 / 30), "landmarks": [[0.0, 1.0], [2.0, 3.0]], "label": "x"}
+
+
+def test_metasink_removes_what_killed_runs_left(tmp_path):
+    left = tmp_path / f".m.jsonl.{exited_pid()}.part"
+    left.write_text('{"index": 0}\n{"ind')
+    Pipeline(launch_pipeline(f"testsrc count=2 ! metasink location={tmp_path}/m.jsonl")).run()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.jsonl"]
 
 
 def test_a_full_disk_leaves_no_half_written_metadata(tmp_path, monkeypatch):

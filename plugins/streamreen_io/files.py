@@ -11,7 +11,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, write_atomic
+from streamreen import Caps, Frame, Node, check_output_folder, part_path, prop, stale_parts, write_atomic
 
 
 @dataclass
@@ -86,6 +86,8 @@ class MetaSink(Node):
         return None
 
     def start(self) -> None:
+        for left in stale_parts(self.props.location):  # what killed runs left, as write_atomic does
+            left.unlink(missing_ok=True)
         self._part = part_path(self.props.location)
         self._file = open(self._part, "w", encoding="utf-8")
         self.written = 0
