@@ -32,7 +32,7 @@ def check_db_props(props: Any) -> None:
     if not props.db:
         raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
     if not Path(props.db).is_file():
-        raise ValueError(f"source database not found: {props.db}; give source=VIDEO to build it")
+        raise ValueError(f"source database not found: {props.db}; build it with pipelines/source-db.yaml, or give source=VIDEO to build it here")
     try:
         check_version(props.db, read_header(props.db))
     except MediaError as exc:

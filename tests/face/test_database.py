@@ -80,7 +80,7 @@ def test_corrupt_and_foreign_files_are_clear_errors(tmp_path, source_video):
 def test_missing_database_or_source_is_reported_before_frames(tmp_path):
     with pytest.raises(PipelineError, match="needs db=FILE"):
         launch_pipeline("testsrc ! tracker ! features ! nullsink")
-    with pytest.raises(PipelineError, match="source database not found"):
+    with pytest.raises(PipelineError, match="source database not found: .*none.srcdb; build it with pipelines/source-db.yaml"):
         launch_pipeline(f"testsrc ! tracker ! features db={tmp_path}/none.srcdb ! nullsink")
     with pytest.raises(PipelineError, match="source video not found"):
         launch_pipeline(f"testsrc ! tracker ! features source={tmp_path}/none.mp4 ! nullsink")
