@@ -5,27 +5,36 @@ from __future__ import annotations
 
 import glob
 import os
+import re
+import socket
 from pathlib import Path
 
 
-def part_path(location: str | os.PathLike[str]) -> Path:
-    """The temporary name an output is written under until it is complete (hidden, beside
-    it, and this process's own: two runs writing one file, say the same cached database,
-    never write into each other's)."""
+def _host() -> str:
+    return re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname()) or "localhost"
+
+
+def part_path(location: str | os.PathLike[str], pid: int | None = None) -> Path:
+    """The temporary name an output is written under until it is complete: hidden, beside
+    it, and this host's and process's own (``pid``, default this process), so that two runs
+    writing one file, say the same cached database, never write into each other's, even on
+    two machines sharing the folder: ``.NAME.HOST.PID.part``."""
     path = Path(location)
-    return path.with_name(f".{path.name}.{os.getpid()}.part")
+    return path.with_name(f".{path.name}.{_host()}.{pid or os.getpid()}.part")
 
 
 def stale_parts(location: str | os.PathLike[str], suffix: str = ".part") -> list[Path]:
     """The temporary names of ``location`` (:func:`part_path`, or another ``suffix``) left by
-    processes that are no longer running: a run that was killed before it could finish.
-    Empty where processes cannot be probed (not POSIX)."""
+    processes of this host that are no longer running: runs killed before they could
+    finish. Another host's are never among them (its processes cannot be probed from here),
+    nor any where processes cannot be probed (not POSIX)."""
     if os.name != "posix":
         return []
     path = Path(location)
+    prefix = f".{path.name}.{_host()}."
     found = []
-    for part in path.parent.glob(f".{glob.escape(path.name)}.*{suffix}"):
-        pid = part.name[len(path.name) + 2:-len(suffix)]
+    for part in path.parent.glob(glob.escape(prefix) + "*" + suffix):
+        pid = part.name[len(prefix):-len(suffix)]
         if pid.isdigit() and not _running(int(pid)):
             found.append(part)
     return sorted(found)

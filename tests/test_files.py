@@ -9,6 +9,7 @@ import pytest
 
 from conftest import exited_pid
 from streamreen import check_output_folder, part_path, stale_parts, write_atomic
+from streamreen._files import _host
 
 
 def test_write_atomic_leaves_only_the_finished_file(tmp_path):
@@ -16,11 +17,11 @@ def test_write_atomic_leaves_only_the_finished_file(tmp_path):
     write_atomic(target, '{"a": 1}')
     write_atomic(tmp_path / "blob.bin", b"\x00\x01")
     assert target.read_text() == '{"a": 1}' and (tmp_path / "blob.bin").read_bytes() == b"\x00\x01"
-    assert part_path(target) == tmp_path / f".report.json.{os.getpid()}.part" and not list(tmp_path.glob(".*.part"))
+    assert part_path(target) == tmp_path / f".report.json.{_host()}.{os.getpid()}.part" and not list(tmp_path.glob(".*.part"))
 
 
 def test_write_atomic_removes_what_killed_writers_left(tmp_path):
-    left = tmp_path / f".report.json.{exited_pid()}.part"
+    left = part_path(tmp_path / "report.json", exited_pid())
     left.write_text('{"half": ')
     write_atomic(tmp_path / "report.json", "{}")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report.json"]
@@ -46,14 +47,15 @@ def test_two_processes_never_share_a_temporary_name(tmp_path):
 
 
 @pytest.mark.skipif(os.name != "posix", reason="processes are probed with POSIX signals")
-def test_stale_parts_are_those_of_processes_no_longer_running(tmp_path):
+def test_stale_parts_are_those_of_this_hosts_processes_no_longer_running(tmp_path):
     target = tmp_path / "out[1].mp4"
-    gone = exited_pid()
-    dead = tmp_path / f".out[1].mp4.{gone}.part"
-    for name in (dead.name, part_path(target).name, f".out[1].mp4.{gone}.remux", f".other.mp4.{gone}.part", ".out[1].mp4.x.part"):
+    dead = part_path(target, exited_pid())
+    other_host = dead.name.replace(f".{_host()}.", ".another-host.")
+    for name in (dead.name, part_path(target).name, dead.with_suffix(".remux").name, other_host,
+                 part_path(tmp_path / "other.mp4", exited_pid()).name, ".out[1].mp4.x.part"):
         (tmp_path / name).write_bytes(b"")
     assert stale_parts(target) == [dead]
-    assert stale_parts(target, ".remux") == [tmp_path / f".out[1].mp4.{gone}.remux"]
+    assert stale_parts(target, ".remux") == [dead.with_suffix(".remux")]
 
 
 def test_check_output_folder(tmp_path):

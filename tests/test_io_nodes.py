@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import exited_pid, footage, make_clip, probe, run_cli
-from streamreen import MediaError, Pipeline, PipelineError, launch_pipeline
+from streamreen import MediaError, Pipeline, PipelineError, launch_pipeline, part_path
 from streamreen.testing import make_frames, run_graph, run_node
 from streamreen_io.decoder import Decoder
 from streamreen_io.webcam import Webcam
@@ -282,7 +282,7 @@ def test_imagesink_and_metasink(tmp_path):
 
 
 def test_metasink_removes_what_killed_runs_left(tmp_path):
-    left = tmp_path / f".m.jsonl.{exited_pid()}.part"
+    left = part_path(tmp_path / "m.jsonl", exited_pid())
     left.write_text('{"index": 0}\n{"ind')
     Pipeline(launch_pipeline(f"testsrc count=2 ! metasink location={tmp_path}/m.jsonl")).run()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.jsonl"]

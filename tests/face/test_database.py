@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, exited_pid, run_cli
-from streamreen import Caps, MediaError, NodeError, Pipeline, PipelineError, launch_pipeline, load_pipeline
+from streamreen import Caps, MediaError, NodeError, Pipeline, PipelineError, launch_pipeline, load_pipeline, part_path
 from streamreen.testing import make_node
 from streamreen_face import database
 from streamreen_face.database import load_database, open_database
@@ -155,7 +155,7 @@ def test_a_database_of_another_format_version_is_refused_or_rebuilt(source_video
 
 def test_saving_removes_what_killed_builds_left(source_video, tmp_path):
     path = tmp_path / "user.srcdb"
-    left = tmp_path / f".user.srcdb.{exited_pid()}.part"
+    left = part_path(path, exited_pid())
     left.write_bytes(b"PK\x03\x04 half a database")
     open_database(str(path), str(source_video))
     assert path.exists() and not left.exists()
