@@ -51,7 +51,7 @@ def _check_inputs(paths: dict[str, str | None]) -> str | None:
 def evaluate_command(args: argparse.Namespace) -> int:
     from streamreen import Console, MediaError, Message, check_output_folder
 
-    from .evaluate import check_videos, evaluate, read_report
+    from .evaluate import check_videos, evaluate, read_report, report_problem
 
     problem = _check_inputs({"source": args.source, "target": args.target, "output": args.output, "report": args.report})
     if problem:
@@ -78,8 +78,11 @@ def evaluate_command(args: argparse.Namespace) -> int:
             return EXIT_USAGE
     try:
         check_videos(args.source, args.target, args.output)
+        problem = report_problem(args.report, args.source, args.target) if args.report else None
     except (MediaError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        problem = str(exc)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
     console, started = Console(), time.monotonic()
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -229,6 +230,22 @@ def read_report(path: str | Path) -> list[dict[str, int]]:
     except (ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{path}: not a matcher report (JSON with clusters of start, end, source_frame)") from exc
     return clusters
+
+
+def report_problem(path: str | Path, source: str | Path, target: str | Path) -> str | None:
+    """Why the matcher report at ``path`` cannot be of this source and target, or None: it
+    names another existing file as either (reports name them from the run's parameters), or
+    its clusters reach past the target's last frame."""
+    parameters = json.loads(Path(path).read_text()).get("parameters") or {}
+    for name, given in (("source", source), ("target", target)):
+        made = parameters.get(name)
+        if isinstance(made, str) and made and os.path.exists(made) and not os.path.samefile(made, given):
+            return f"{path} was made with the {name} {made}, not {given}"
+    frames = stated_frames(target)
+    last = max((c["end"] for c in read_report(path)), default=-1)
+    if frames and last >= frames:
+        return f"{path} has clusters up to frame {last}, and the target only {frames} frames"
+    return None
 
 
 def mismatch_rate(report: dict[str, Any]) -> float:

@@ -243,6 +243,7 @@ class Matcher(DatabaseNode):
         if self.props.report:
             check_output_folder(self.props.report, "report")
         self._causal = caps["sink"].extra.get("tracking") == "causal"
+        self._target = caps["sink"].extra.get("source")
         return super().configure(caps)
 
     def start(self) -> None:
@@ -311,7 +312,7 @@ class Matcher(DatabaseNode):
         """The clusters and selections so far, with the parameters."""
         return {
             "parameters": {"tau": self.props.tau, "kappa": self.props.kappa, "db": self.props.db, "source": self.props.source or self.db.header.get("source"),
-                           "reference_frame": self.db.header.get("reference_frame"), "source_frames": len(self.db)},
+                           "target": self._target, "reference_frame": self.db.header.get("reference_frame"), "source_frames": len(self.db)},
             "clusters": list(self.clusters),
         }
 

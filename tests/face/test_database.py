@@ -103,6 +103,7 @@ def test_match_pipeline_self_reenactment_report(tmp_path):
     assert r.returncode == 0, r.stderr
     data = json.loads(report.read_text())
     assert data["parameters"]["tau"] == 0.8 and data["parameters"]["source_frames"] == 24
+    assert data["parameters"]["source"] == data["parameters"]["target"] == str(video)
     clusters = data["clusters"]
     assert clusters[0]["start"] == 0 and clusters[-1]["end"] == 23
     for c in clusters:

@@ -199,6 +199,19 @@ def test_mismatch_only_for_self_reenactment(clip, tmp_path):
     assert "mismatch" not in evaluate(other, clip, clip, report)  # a cross pair has no right answer
 
 
+def test_eval_refuses_a_report_of_other_videos(clip, tmp_path):
+    other = tmp_path / "other.mp4"
+    other.write_bytes(clip.read_bytes())
+    clusters = [{"start": 0, "end": 2, "source_frame": 1}]
+    for parameters, clusters, message in [({"source": str(other)}, clusters, f"was made with the source {other}, not {clip}"),
+                                          ({"target": str(other)}, clusters, f"was made with the target {other}, not {clip}"),
+                                          ({}, [{"start": 0, "end": 10**6, "source_frame": 1}], "has clusters up to frame 1000000, and the target only")]:
+        report = tmp_path / "report.json"
+        report.write_text(json.dumps({"parameters": parameters, "clusters": clusters}))
+        r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--report", str(report))
+        assert r.returncode == 2 and message in r.stderr and "expr_corr" not in r.stdout, r.stderr
+
+
 def test_eval_refuses_a_report_that_is_not_one(clip, tmp_path):
     for text in ("not json", '{"clusters": [{"start": 0}]}', "[1, 2]"):
         bad = tmp_path / "report.json"
