@@ -10,6 +10,7 @@ import importlib.metadata
 import json
 import logging
 import os
+import shlex
 import signal
 import sys
 from collections.abc import Sequence
@@ -223,9 +224,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return run_graph_cli(graph, **_run_settings(args))
 
 
+def _launch_line(pieces: Sequence[str]) -> str:
+    """The launch line from the command's arguments, which the shell has already unquoted:
+    an argument that is one ``key=value`` whose value holds spaces (``location="my clip.mp4"``
+    typed without quoting the whole line) is quoted again."""
+    def piece(text: str) -> str:
+        key, _, value = text.partition("=")
+        return shlex.quote(text) if value and not any(c.isspace() for c in key) and any(c.isspace() or c in "'\"!" for c in value) else text
+
+    return " ".join(piece(p) for p in pieces)
+
+
 def _cmd_launch(args: argparse.Namespace) -> int:
     _check_report_folder(args)
-    graph = launch_pipeline(" ".join(args.description), registry=_registry(args))
+    graph = launch_pipeline(_launch_line(args.description), registry=_registry(args))
     _check_report_clash(args, graph)
     return run_graph_cli(graph, **_run_settings(args))
 

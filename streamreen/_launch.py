@@ -19,8 +19,10 @@ from ._spec import LinkSpec, NodeSpec, PipelineSpec
 def parse_launch(description: str) -> PipelineSpec:
     """Parse a launch line into a :class:`PipelineSpec`; PipelineError on bad syntax."""
     file = "<launch>"
+    lexer = shlex.shlex(description, posix=True, punctuation_chars="!")  # a quoted '!' stays in its value
+    lexer.whitespace_split = True
     try:
-        tokens = shlex.split(description.replace("!", " ! "))
+        tokens = [part for token in lexer for part in (list(token) if set(token) == {"!"} else [token])]
     except ValueError as exc:
         raise PipelineError(Problem(f"cannot split the launch line: {exc}", file)) from None
     nodes: list[NodeSpec] = []

@@ -36,6 +36,13 @@ def test_run_yaml_with_params(clip, tmp_path):
     assert probe(out)["video"] == 30
 
 
+def test_launch_pieces_keep_a_value_with_spaces(tmp_path):
+    out = tmp_path / "my take 2!.mp4"
+    r = run_cli("launch", "testsrc count=3", "!", "encoder", f"location={out}")  # as a shell passes them
+    assert r.returncode == 0, r.stderr
+    assert probe(out)["video"] == 3
+
+
 @pytest.mark.parametrize("args, message", [
     (["launch", "decodr location=x.mp4 ! nullsink"], "did you mean 'decoder'?"),
     (["launch", "decoder location=/no/such.mp4 ! nullsink"], "input file not found: /no/such.mp4"),

@@ -240,8 +240,15 @@ def test_launch_syntax_builds_dags():
     assert graph.nodes["sbs"].out_caps.width == 640
 
 
+def test_launch_values_keep_quoted_spaces_and_bangs():
+    spec = parse_launch("""testsrc!encoder location="out dir/take 2!.mp4" ! nullsink""")
+    assert [n.type for n in spec.nodes] == ["testsrc", "encoder", "nullsink"]
+    assert spec.nodes[1].props["location"][0] == "out dir/take 2!.mp4"
+
+
 @pytest.mark.parametrize("line, message", [
     ("! identity", "'!' must stand between two nodes"),
+    ("testsrc !! nullsink", "'!' must stand between two nodes"),
     ("testsrc !", "ends with '!'"),
     ("count=3", "does not follow a node type"),
     ("", "names no node"),
