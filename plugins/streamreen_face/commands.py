@@ -266,7 +266,8 @@ def _demo(folder: Path, seconds: float) -> int:
     write_sheet(str(target), str(output), str(sheet), str(source), str(report))
     print_figures(figures)
     print(f"\ndone in {time.monotonic() - start:.0f} s; in {folder}/:", file=sys.stderr)
-    for name, what in (("source.mp4", "the user's performance"), ("target.mp4", "the actor's performance, with audio"),
+    for name, what in (("source.mp4", "the user's performance"), ("source.srcdb", "its source database (the matching's input)"),
+                       ("target.mp4", "the actor's performance, with audio"),
                        ("reenacted.mp4", "the actor with the user's face, audio kept"), ("report.json", "clusters and selected source frames"),
                        ("figures.json", "the eval figures above"), ("sheet.png", "contact sheet: target, selected source, result")):
         print(f"  {name:<14} {what}", file=sys.stderr)

@@ -15,7 +15,7 @@ def test_demo_writes_the_video_figures_and_sheet(tmp_path):
     folder = tmp_path / "demo"
     r = run_cli("demo", "--output-dir", str(folder), "--seconds", "2", timeout=300)
     assert r.returncode == 0, r.stderr
-    for name in ("source.mp4", "target.mp4", "reenacted.mp4", "report.json", "figures.json", "sheet.png"):
+    for name in ("source.mp4", "source.srcdb", "target.mp4", "reenacted.mp4", "report.json", "figures.json", "sheet.png"):
         assert (folder / name).stat().st_size > 0, name
     target, result = probe(folder / "target.mp4"), probe(folder / "reenacted.mp4")
     assert result["video"] == target["video"] > 0 and result["audio"] > 0
@@ -23,6 +23,8 @@ def test_demo_writes_the_video_figures_and_sheet(tmp_path):
     assert figures["face_rate"] > 0.5 and math.isfinite(figures["identity_transfer"])
     assert json.loads((folder / "report.json").read_text())["clusters"]
     assert f"in {folder}/" in r.stderr and "Traceback" not in r.stderr
+    listed = r.stderr.split(f"in {folder}/:")[1].split()
+    assert {p.name for p in folder.iterdir()} <= set(listed)  # every file it leaves is listed
 
 
 def test_interrupted_demo_keeps_what_was_reenacted(tmp_path):
