@@ -7,7 +7,7 @@
 description: Reenact a video with itself as the source (validation); writes the matcher's report.
 params:
   kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
-  video: {help: the clip, both source and target}
+  video: {help: "the clip, both source and target"}
   output: {help: the reenacted video to write}
   report: {help: the JSON report of clusters and selections}
   window: {default: 0, help: "clustering window in frames; 0 = offline: the whole video, or windows of 2 GiB of pictures if it is longer"}

@@ -4,6 +4,7 @@ import pytest
 
 from conftest import ROOT, probe
 from streamreen import Pipeline, PipelineError, load_pipeline
+from streamreen._yaml_loader import load_yaml
 
 PIPELINES = ROOT / "pipelines"
 
@@ -27,3 +28,8 @@ def test_pipeline_documents_itself(path):
     text = path.read_text()
     assert text.startswith(f"# {path.name}:"), "start with a comment naming the file and its purpose"
     assert "streamreen run pipelines/" in text, "show an example command at the top"
+
+
+@pytest.mark.parametrize("path", sorted(PIPELINES.glob("*.yaml")), ids=lambda p: p.name)
+def test_pipeline_file_is_well_formed(path):
+    assert [str(p) for p in load_yaml(path).problems] == []
