@@ -233,7 +233,7 @@ def test_encoder_writes_under_a_temporary_name_until_done(tmp_path):
 
 def test_an_output_name_taken_while_running_keeps_the_recording(tmp_path):
     out = tmp_path / "out.mp4"
-    pipeline = Pipeline(launch_pipeline(f"testsrc count=60 ! identity sleep=2 ! encoder location={out}"))
+    pipeline = Pipeline(launch_pipeline(f"testsrc count=60 ! identity sleep=5 ! encoder location={out}"))
     pipeline.bus.subscribe(lambda m: out.mkdir(exist_ok=True), kinds=["progress"])
     with pytest.raises(Exception, match="cannot put .*out.mp4 in place \\(the recording is kept as .*\\.part\\)") as info:
         pipeline.run(progress_interval=0.02)
