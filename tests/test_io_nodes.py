@@ -257,13 +257,19 @@ def test_failure_before_any_frame_writes_nothing(tmp_path):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
-@pytest.mark.parametrize("location, message", [
-    ("out.avi", "output must end in .mp4, .m4v, .mov, .mkv"),
-    ("missing/out.mp4", "output folder does not exist"),
+@pytest.mark.parametrize("sink, location, message", [
+    ("encoder", "out.avi", "output must end in .mp4, .m4v, .mov, .mkv"),
+    ("encoder", "missing/out.mp4", "output folder does not exist"),
+    ("encoder", "taken.mp4", "output is a folder, not a file"),
+    ("imagesink", "frames.png", "needs one printf field"),
+    ("imagesink", "f_%03d.bmp", "must end in .png or .jpg"),
+    ("metasink", "missing/m.jsonl", "output folder does not exist"),
+    ("metasink", "taken.mp4", "output is a folder, not a file"),
 ])
-def test_encoder_location_errors(tmp_path, location, message):
+def test_sink_location_errors(tmp_path, sink, location, message):
+    (tmp_path / "taken.mp4").mkdir()
     with pytest.raises(PipelineError, match=message):
-        launch_pipeline(f"testsrc ! encoder location={tmp_path}/{location}")
+        launch_pipeline(f"testsrc ! {sink} location={tmp_path}/{location}")
 
 
 def test_imagesink_and_metasink(tmp_path):
@@ -309,15 +315,6 @@ def test_a_full_disk_leaves_no_half_written_metadata(tmp_path, monkeypatch):
     with pytest.raises(Exception, match="No space left"):
         Pipeline(launch_pipeline(f"testsrc count=20 ! metasink location={tmp_path}/m.jsonl")).run()
     assert not list(tmp_path.iterdir())
-
-
-@pytest.mark.parametrize("location, message", [
-    ("frames.png", "needs one printf field"),
-    ("f_%03d.bmp", "must end in .png or .jpg"),
-])
-def test_imagesink_location_errors(tmp_path, location, message):
-    with pytest.raises(PipelineError, match=message):
-        launch_pipeline(f"testsrc ! imagesink location={tmp_path}/{location}")
 
 
 def test_udpsink_streams_mpegts_to_loopback():
