@@ -158,6 +158,14 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
         raise PipelineError(problems)
 
     failed: set[str] = cut_off | spec.incomplete | {n for n in nodes if any(p.node == n for p in problems)}
+    for name in order:  # properties first, so that a node fed by a failing one still says what is wrong with it
+        if name in spec.incomplete or any(p.node == name for p in problems):
+            continue
+        try:
+            nodes[name].check()
+        except (ValueError, OSError, LookupError) as exc:
+            problems.append(Problem(str(exc), file, lines[name], name))
+            failed.add(name)
     for name in order:
         node = nodes[name]
         caps: dict[str, Caps] = {}
@@ -183,7 +191,7 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
             problems.append(Problem(str(exc), file, lines[name], name))
             failed.add(name)
     if problems:
-        raise PipelineError(problems)
+        raise PipelineError(sorted(problems, key=lambda p: p.line or 0))  # in the file's order
     budget = None
     if spec.max_latency is not None:
         value, line = spec.max_latency

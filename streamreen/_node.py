@@ -59,6 +59,15 @@ class Node:
         self._post: Callable[[str, str, dict[str, Any]], None] | None = None
 
     # -- negotiation -------------------------------------------------------------
+    def check(self) -> None:
+        """Check the properties on their own, before any caps are known: combinations of
+        values, files to read or folders to write into. Raise ValueError with a clear message.
+
+        Runs for every node when the pipeline loads, even one whose upstream cannot be
+        configured (a missing camera), so that one report lists every problem; what depends
+        on the input belongs in :meth:`configure`. The default checks nothing.
+        """
+
     def configure(self, caps: dict[str, Caps]) -> Caps | None:
         """Given the caps on every linked input pad, return the output caps (None: no output).
 

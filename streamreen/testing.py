@@ -75,6 +75,7 @@ def run_node(
         for pad, f in items:
             by_pad.setdefault(pad, []).append(f)
         caps = {pad: caps_of(fs) for pad, fs in by_pad.items()} or {default_pad: Caps()}
+    node.check()
     node.in_caps = dict(caps)
     node.out_caps = node.configure(dict(caps))
     out: list[Frame] = []

@@ -100,6 +100,18 @@ def test_all_problems_in_one_pass_with_lines_and_hints(tmp_path):
     assert any(p.startswith(f"{f}:15:") and "unknown node 'snk'" in p and "did you mean 'sink'?" in p for p in found)
 
 
+def test_a_node_fed_by_a_failing_source_still_says_what_is_wrong_with_it(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      sink: {type: metasink, location: /no/such/folder/m.jsonl}
+      src: {type: decoder, location: /no/such.mp4}
+    links: [src -> sink]
+    """)
+    path = tmp_path / "p.yaml"
+    assert found == [f"{path}:2: node 'sink': output folder does not exist: /no/such/folder",  # in the file's order
+                     f"{path}:3: node 'src': input file not found: /no/such.mp4"]
+
+
 def test_unlinked_pads(tmp_path):
     found = problems(tmp_path, """\
     nodes:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from streamreen import Caps, MediaError, Node, prop
+from streamreen import MediaError, Node, prop
 from streamreen_io import open_input
 
 from .database import check_version, open_database, read_header
@@ -42,9 +42,8 @@ def check_db_props(props: Any) -> None:
 class DatabaseNode(Node):
     """A node that loads (or builds on demand) the source database in ``start``."""
 
-    def configure(self, caps: dict[str, Caps]) -> Caps | None:
+    def check(self) -> None:
         check_db_props(self.props)
-        return super().configure(caps)
 
     def start(self) -> None:
         self.db = open_database(self.props.db, self.props.source, on_build=lambda text: self.post("info", text))

@@ -43,8 +43,10 @@ class SrcDb(Node):
     Props = SrcDbProps
     drop_late = False
 
-    def configure(self, caps: dict[str, Caps]) -> None:
+    def check(self) -> None:
         check_output_folder(self.props.location)
+
+    def configure(self, caps: dict[str, Caps]) -> None:
         extra = caps["sink"].extra
         self._source = extra.get("source")
         self._tracker = extra.get("tracker", {})
@@ -239,9 +241,12 @@ class Matcher(DatabaseNode):
     Props = MatcherProps
     drop_late = False
 
-    def configure(self, caps: dict[str, Caps]) -> Caps:
+    def check(self) -> None:
+        super().check()
         if self.props.report:
             check_output_folder(self.props.report, "report")
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
         self._causal = caps["sink"].extra.get("tracking") == "causal"
         self._target = caps["sink"].extra.get("source")
         return super().configure(caps)

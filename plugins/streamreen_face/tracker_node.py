@@ -75,7 +75,7 @@ class Tracker(Node):
     provides = FACE_KEYS
     Props = TrackerProps
 
-    def configure(self, caps: dict[str, Caps]) -> Caps:
+    def check(self) -> None:
         p = self.props
         if p.backend not in backend_names():
             raise ValueError(f"unknown landmark backend '{p.backend}' (there are: {', '.join(backend_names())})")
@@ -85,6 +85,9 @@ class Tracker(Node):
             raise ValueError("select=id needs track_id")
         if p.min_key_gap > p.max_key_gap:
             raise ValueError(f"min_key_gap ({p.min_key_gap}) must not exceed max_key_gap ({p.max_key_gap})")
+
+    def configure(self, caps: dict[str, Caps]) -> Caps:
+        p = self.props
         live = bool(caps["sink"].extra.get("live"))
         self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
         out = super().configure(caps)

@@ -49,11 +49,11 @@ class Warper(DatabaseNode):
     Props = WarperProps
     drop_late = False
 
-    def configure(self, caps: dict[str, Caps]) -> Caps:
+    def check(self) -> None:
+        super().check()
         p = self.props
         if abs(p.alpha_prev + p.alpha_cur + p.alpha_next - 1.0) > 1e-6:
             raise ValueError(f"alpha_prev + alpha_cur + alpha_next must be 1, found {p.alpha_prev + p.alpha_cur + p.alpha_next:g}")
-        return super().configure(caps)
 
     def lookahead(self) -> int:
         return self.props.wait + 1

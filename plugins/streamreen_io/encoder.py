@@ -39,9 +39,12 @@ class Encoder(Node):
     Props = EncoderProps
     drop_late = False
 
+    def check(self) -> None:
+        output_format(self.props.location)
+        check_output_folder(self.props.location)
+
     def configure(self, caps: dict[str, Caps]) -> None:
         self._format = output_format(self.props.location)
-        check_output_folder(self.props.location)
         upstream = caps["sink"]
         self._rate = upstream.rate or Fraction(30)
         self._audio = upstream.extra.get("audio") if self.props.audio else None

@@ -28,17 +28,18 @@ class ImageSink(Node):
     Props = ImageSinkProps
     drop_late = False
 
-    def configure(self, caps: dict[str, Caps]) -> None:
+    def check(self) -> None:
         location = self.props.location
         try:
             sample = location % 0
         except (TypeError, ValueError):
             raise ValueError(f"location needs one printf field for the frame index such as %05d, found {location!r}") from None
-        suffix = Path(sample).suffix.lower()
-        if suffix not in (".png", ".jpg", ".jpeg"):
-            raise ValueError(f"location must end in .png or .jpg, found {suffix or 'no extension'!r}")
+        if Path(sample).suffix.lower() not in (".png", ".jpg", ".jpeg"):
+            raise ValueError(f"location must end in .png or .jpg, found {Path(sample).suffix.lower() or 'no extension'!r}")
         check_output_folder(sample)
-        self._suffix = suffix
+
+    def configure(self, caps: dict[str, Caps]) -> None:
+        self._suffix = Path(self.props.location % 0).suffix.lower()
         return None
 
     def start(self) -> None:
@@ -81,9 +82,8 @@ class MetaSink(Node):
     Props = MetaSinkProps
     drop_late = False
 
-    def configure(self, caps: dict[str, Caps]) -> None:
+    def check(self) -> None:
         check_output_folder(self.props.location)
-        return None
 
     def start(self) -> None:
         for left in stale_parts(self.props.location):  # what killed runs left, as write_atomic does
