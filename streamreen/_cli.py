@@ -245,6 +245,11 @@ def _cmd_launch(args: argparse.Namespace) -> int:
 def _cmd_graph(args: argparse.Namespace) -> int:
     graph = load_pipeline(args.pipeline, _params(args.params), registry=_registry(args))
     try:
+        check_output_folder(args.output, "--output")
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
         path = write_graph(graph, args.output)
     except FileNotFoundError as exc:
         print(f"error: {exc}", file=sys.stderr)

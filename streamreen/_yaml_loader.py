@@ -70,6 +70,8 @@ def load_yaml(path: str | Path) -> PipelineSpec:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise PipelineError(Problem(f"pipeline file not found: {file}")) from None
+    except IsADirectoryError:
+        raise PipelineError(Problem(f"{file} is a folder, not a pipeline file; 'streamreen run --list {file}' lists the pipelines in it")) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise PipelineError(Problem(f"cannot read pipeline file {file}: {exc}")) from None
     return parse_yaml(text, file)
