@@ -45,12 +45,15 @@ def caps_of(frames: Sequence[Frame], *, live: bool = False) -> Caps:
 
 
 def make_node(cls: type[Node], props: Mapping[str, Any] | None = None) -> Node:
-    """A node of class ``cls`` with ``props`` validated as a pipeline would."""
+    """A node of class ``cls`` with ``props`` validated as a pipeline would (each property,
+    then :meth:`Node.check`); ValueError says what is wrong."""
     raw = {k: (v, None) for k, v in (props or {}).items()}
     built, problems = build_props(cls.Props, raw, node=cls.type_name)
     if problems:
         raise ValueError("; ".join(str(p) for p in problems))
-    return cls(built)
+    node = cls(built)
+    node.check()
+    return node
 
 
 def run_node(
@@ -67,6 +70,8 @@ def run_node(
     """
     if isinstance(node, type):
         node = make_node(node, props)
+    else:
+        node.check()
     items = [(None, f) if isinstance(f, Frame) else f for f in frames]
     default_pad = next(iter(node.inputs), "sink")
     items = [(pad or default_pad, f) for pad, f in items]
@@ -75,7 +80,6 @@ def run_node(
         for pad, f in items:
             by_pad.setdefault(pad, []).append(f)
         caps = {pad: caps_of(fs) for pad, fs in by_pad.items()} or {default_pad: Caps()}
-    node.check()
     node.in_caps = dict(caps)
     node.out_caps = node.configure(dict(caps))
     out: list[Frame] = []

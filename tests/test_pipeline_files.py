@@ -294,3 +294,34 @@ def test_parse_and_link_problems_come_together(tmp_path):
     """)
     assert any("has no output pad 'out'" in p for p in found)
     assert any("did you mean 'drop-oldest'?" in p for p in found)
+
+
+def test_the_testing_helpers_check_a_node_as_a_pipeline_does():
+    from dataclasses import dataclass
+
+    from streamreen import Node, prop
+    from streamreen.testing import make_frames, make_node, run_node
+
+    @dataclass
+    class RangeProps:
+        low: int = prop(0, doc="lowest level")
+        high: int = prop(255, doc="highest level")
+
+    class Clamp(Node):
+        """Clamps the picture."""
+
+        type_name = "clamp"
+        Props = RangeProps
+
+        def check(self):
+            if self.props.low > self.props.high:
+                raise ValueError("low must not exceed high")
+
+        def process(self, frame, pad):
+            return frame
+
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        make_node(Clamp, {"low": 9, "high": 3})
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        run_node(Clamp(RangeProps(low=9, high=3)), make_frames(1))
+    assert len(run_node(Clamp, make_frames(2), {"low": 3, "high": 9})) == 2
