@@ -76,6 +76,8 @@ def check_output_folder(location: str | os.PathLike[str], what: str = "output") 
     if Path(location).is_dir():
         raise ValueError(f"{what} is a folder, not a file: {location}")
     folder = Path(location).resolve().parent
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"{what} folder is a file, not a folder: {folder}")
     if not folder.is_dir():
         raise ValueError(f"{what} folder does not exist: {folder}")
     if not os.access(folder, os.W_OK):

@@ -63,5 +63,8 @@ def test_check_output_folder(tmp_path):
     (tmp_path / "taken.mp4").mkdir()
     with pytest.raises(ValueError, match="output is a folder, not a file: .*taken.mp4"):
         check_output_folder(tmp_path / "taken.mp4")
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(ValueError, match="output folder is a file, not a folder: .*notes.txt"):
+        check_output_folder(tmp_path / "notes.txt" / "o.mp4")
     with pytest.raises(ValueError, match="report folder does not exist"):
         check_output_folder(tmp_path / "missing" / "r.json", "report")
