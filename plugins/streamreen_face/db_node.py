@@ -22,6 +22,8 @@ class DbProps:
 def check_db_props(props: Any) -> None:
     """ValueError when neither a usable db nor a source is given (checked before frames)."""
     if props.source:
+        if Path(props.source).is_dir():
+            raise ValueError(f"source is a folder, not a video: {props.source}")
         if not Path(props.source).is_file():
             raise ValueError(f"source video not found: {props.source}")
         try:
@@ -31,6 +33,8 @@ def check_db_props(props: Any) -> None:
         return
     if not props.db:
         raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
+    if Path(props.db).is_dir():
+        raise ValueError(f"db is a folder, not a source database: {props.db}")
     if not Path(props.db).is_file():
         raise ValueError(f"source database not found: {props.db}; build it with pipelines/source-db.yaml, or give source=VIDEO to build it here")
     try:

@@ -82,6 +82,10 @@ def test_missing_database_or_source_is_reported_before_frames(tmp_path):
         launch_pipeline("testsrc ! tracker ! features ! nullsink")
     with pytest.raises(PipelineError, match="source database not found: .*none.srcdb; build it with pipelines/source-db.yaml"):
         launch_pipeline(f"testsrc ! tracker ! features db={tmp_path}/none.srcdb ! nullsink")
+    with pytest.raises(PipelineError, match="db is a folder, not a source database"):
+        launch_pipeline(f"testsrc ! tracker ! features db={tmp_path} ! nullsink")
+    with pytest.raises(PipelineError, match="source is a folder, not a video"):
+        launch_pipeline(f"testsrc ! tracker ! features source={tmp_path} ! nullsink")
     with pytest.raises(PipelineError, match="source video not found"):
         launch_pipeline(f"testsrc ! tracker ! features source={tmp_path}/none.mp4 ! nullsink")
 
