@@ -43,6 +43,8 @@ def setup(subparsers) -> None:
 
 def _check_inputs(paths: dict[str, str | None]) -> str | None:
     for name, path in paths.items():
+        if path and Path(path).is_dir():
+            return f"--{name}: a folder, not a file: {path}"
         if path and not Path(path).is_file():
             return f"--{name}: file not found: {path}"
     return None

@@ -147,6 +147,8 @@ def test_a_still_target_has_no_jitter_or_flicker_to_compare_with(tmp_path):
 def test_eval_command_reports_missing_files_and_writes_json(clip, tmp_path):
     r = run_cli("eval", "--source", str(clip), "--target", str(tmp_path / "none.mp4"), "--output", str(clip))
     assert r.returncode == 2 and "file not found" in r.stderr
+    r = run_cli("eval", "--source", str(tmp_path), "--target", str(clip), "--output", str(clip))
+    assert r.returncode == 2 and f"--source: a folder, not a file: {tmp_path}" in r.stderr
     out = tmp_path / "f.json"
     r = run_cli("eval", "--source", str(clip), "--target", str(clip), "--output", str(clip), "--json", str(out), "--sheet", str(tmp_path / "s.png"))
     assert r.returncode == 0, r.stderr
