@@ -200,6 +200,9 @@ def list_pipelines(folder: str) -> int:
     """Print every pipeline file in ``folder`` with its description and parameters."""
     from ._yaml_loader import load_yaml
 
+    if Path(folder).is_file():
+        print(f"error: --list takes a folder; {folder} is a file (run it: streamreen run {folder})", file=sys.stderr)
+        return EXIT_USAGE
     paths = sorted(Path(folder).glob("*.yaml"))
     if not paths:
         print(f"error: no pipeline files (*.yaml) in {folder}", file=sys.stderr)

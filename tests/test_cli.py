@@ -52,6 +52,7 @@ def test_launch_pieces_keep_a_value_with_spaces(tmp_path):
     (["launch", "testsrc", "--max-latency", "soon"], "expected milliseconds"),
     (["frobnicate"], "invalid choice"),
     (["run", "."], "is a folder, not a pipeline file; 'streamreen run --list .' lists the pipelines in it"),
+    (["run", "--list", "p.yaml"], "--list takes a folder; p.yaml is a file (run it: streamreen run p.yaml)"),
     (["graph", "p.yaml", "-o", "missing/g.dot"], "--output folder does not exist"),
     (["launch", "testsrc ! nullsink", "--queue-size", "-1"], "argument --queue-size: expected at least 1, found -1"),
     (["launch", "testsrc ! nullsink", "--queue-size", "two"], "argument --queue-size: expected a whole number, found 'two'"),
