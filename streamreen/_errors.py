@@ -31,6 +31,8 @@ class Problem:
     node: str | None = None
     prop: str | None = None
     hint: str | None = None
+    also: tuple[str, ...] = ()
+    """Other nodes with the very same problem (one bad file that several nodes read)."""
 
     def __str__(self) -> str:
         where = ""
@@ -42,7 +44,8 @@ class Problem:
         if self.node and self.prop:
             subject = f"node '{self.node}', property '{self.prop}': "
         elif self.node:
-            subject = f"node '{self.node}': "
+            others = "".join(f", '{n}'" for n in self.also)
+            subject = f"node '{self.node}'{others}: " if not self.also else f"nodes '{self.node}'{others}: "
         text = where + subject + self.message
         return text + (f" ({self.hint})" if self.hint else "")
 

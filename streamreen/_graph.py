@@ -6,6 +6,7 @@ node types, properties, pads, links, cycles, then caps in topological order.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections import defaultdict, deque
 from dataclasses import dataclass
@@ -191,7 +192,7 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
             problems.append(Problem(str(exc), file, lines[name], name))
             failed.add(name)
     if problems:
-        raise PipelineError(sorted(problems, key=lambda p: p.line or 0))  # in the file's order
+        raise PipelineError(_merged(sorted(problems, key=lambda p: p.line or 0)))  # in the file's order
     budget = None
     if spec.max_latency is not None:
         value, line = spec.max_latency
@@ -200,6 +201,23 @@ def build_graph(spec: PipelineSpec, registry: Registry) -> Graph:
         except ValueError as exc:
             raise PipelineError(Problem(f"max_latency: {exc}", file, line)) from None
     return Graph({n: nodes[n] for n in order}, links, file, spec.description, budget)
+
+
+def _merged(problems: list[Problem]) -> list[Problem]:
+    """One problem for the nodes that report the very same thing about themselves (a bad
+    source file that three nodes read), at the first one's line."""
+    first: dict[tuple[str, str | None], int] = {}
+    merged: list[Problem] = []
+    for p in problems:
+        key = (p.message, p.file)
+        if p.node and not p.prop and key in first:
+            kept = merged[first[key]]
+            merged[first[key]] = dataclasses.replace(kept, also=(*kept.also, p.node))
+            continue
+        if p.node and not p.prop:
+            first[key] = len(merged)
+        merged.append(p)
+    return merged
 
 
 def file_uses(nodes: dict[str, Node]) -> list[tuple[str, str, str, str]]:

@@ -325,3 +325,12 @@ def test_the_testing_helpers_check_a_node_as_a_pipeline_does():
     with pytest.raises(ValueError, match="low must not exceed high"):
         run_node(Clamp(RangeProps(low=9, high=3)), make_frames(1))
     assert len(run_node(Clamp, make_frames(2), {"low": 3, "high": 9})) == 2
+
+
+def test_nodes_with_the_very_same_problem_are_reported_once(tmp_path):
+    missing = tmp_path / "none.srcdb"
+    with pytest.raises(PipelineError) as info:
+        launch_pipeline(f"testsrc ! tracker ! features db={missing} ! clusterer ! matcher db={missing} ! nullsink")
+    assert [str(p) for p in info.value.problems] == [
+        f"<launch>: nodes 'features0', 'matcher0': source database not found: {missing}; "
+        "build it with pipelines/source-db.yaml, or give source=VIDEO to build it here"]

@@ -55,7 +55,8 @@ def test_a_source_that_is_no_video_is_refused_before_the_run(tmp_path):
     target = write_video(tmp_path / "t.mp4", [f.image for f in moving_clip(6)[0]])
     r = run_cli("run", str(REENACT), f"source={notes}", f"target={target}", f"output={tmp_path}/o.mp4",
                 env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
-    assert r.returncode == 2 and f"node 'feat': source video: {notes} is not a video file" in r.stderr
+    assert r.returncode == 2 and r.stderr.count("error:") == 1  # one bad file, said once for the three nodes that read it
+    assert f"nodes 'feat', 'match', 'warp': source video: {notes} is not a video file" in r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "o.mp4").exists()
 
 
