@@ -6,7 +6,8 @@
 #   watch: ffplay udp://127.0.0.1:5000
 #
 # The load-time check refuses a budget the windows cannot fit: clusterer window (10 frames)
-# plus warper wait (4) at 30 fps is 467 ms of declared lookahead.
+# plus warper wait (4, and frame t + 1) at 30 fps is 500 ms of declared lookahead; at 25 fps
+# it is 600 ms, so pass max_latency=600ms or a smaller window.
 description: Reenact a live camera with the user's face; stream the result over UDP and record it.
 max_latency: "${max_latency}"
 params:

@@ -135,43 +135,46 @@ class DistanceIndex:
 
     Two identities make it fast. Chi-squared is linear in a common scale of both arguments,
     w (a - b)^2 / (a + b) = (wa - wb)^2 / (wa + wb), so the bin weights are folded into the
-    descriptors. Where a query bin is 0 the term is just w b, so only the query's non-zero
-    bins need the division; the rest is the set's weighted sum over the query's zero bins. The set is kept transposed, (D, M), so those bins are contiguous rows, and the
-    work buffers are allocated once (fresh multi-megabyte temporaries per query cost more in
-    page faults than the arithmetic). Not thread-safe: one index per thread.
+    descriptors; and (a - b)^2 / (a + b) = a + b - 4ab / (a + b), so with each member's bin
+    sum kept, a query needs ab / (a + b) for every member and bin (a bin empty in both counts
+    0: a tiny constant in the denominator keeps 0 / 0 out), summed by a matrix-vector
+    product. The set is walked in blocks of BLOCK members so that the work buffers stay in
+    the caches, and a longer set costs proportionally more (benchmarks/NOTES.md). Not
+    thread-safe: one index per thread.
     """
 
+    BLOCK = 64
+
     def __init__(self, descriptors: np.ndarray, weights: np.ndarray):
-        scaled = np.asarray(descriptors, np.float32) * np.asarray(weights, np.float32)
         self._weights = np.asarray(weights, np.float32)
-        self._columns = np.ascontiguousarray(scaled.T)  # (D, M)
-        self._b = np.empty_like(self._columns)
-        self._diff = np.empty_like(self._columns)
-        self._sum = np.empty_like(self._columns)
+        self._rows = np.ascontiguousarray(np.asarray(descriptors, np.float32) * self._weights)  # (M, D)
+        self._sums = self._rows.sum(1, dtype=np.float64)
+        self._ones = np.ones(self._rows.shape[1], np.float32)
+        self._total = np.empty((self.BLOCK, self._rows.shape[1]), np.float32)
+        self._product = np.empty_like(self._total)
 
     def __len__(self) -> int:
-        return self._columns.shape[1]
+        return len(self._rows)
 
     def query(self, a: np.ndarray, start: int = 0) -> np.ndarray:
         """(N, M - start) float32 distances of (N, D) query descriptors to the set's
         members ``start`` and after."""
         a = np.atleast_2d(np.asarray(a, np.float32)) * self._weights
-        columns = self._columns[:, start:]
-        m = columns.shape[1]
-        out = np.empty((len(a), m), np.float32)
-        for i, row in enumerate(a):
-            nz = np.flatnonzero(row)
-            n = len(nz)
-            b, diff, total = self._b[:n, :m], self._diff[:n, :m], self._sum[:n, :m]
-            np.take(columns, nz, axis=0, out=b)
-            r = row[nz, None]
-            np.subtract(b, r, out=diff)
-            np.square(diff, out=diff)
-            np.add(b, r, out=total)
-            np.divide(diff, total, out=diff)
-            out[i] = diff.sum(0) + columns[row == 0].sum(0)
+        shifted = a + np.float32(1e-30)
+        query_sums = a.sum(1, dtype=np.float64)
+        out = np.empty((len(a), len(self) - start), np.float64)
+        for j in range(start, len(self), self.BLOCK):
+            block = self._rows[j : j + self.BLOCK]
+            total, product = self._total[: len(block)], self._product[: len(block)]
+            for i, row in enumerate(a):
+                np.add(block, shifted[i], out=total)
+                np.multiply(block, row, out=product)
+                np.divide(product, total, out=product)
+                out[i, j - start : j - start + len(block)] = product @ self._ones
+        out *= -4.0
+        out += self._sums[None, start:] + query_sums[:, None]
         np.maximum(out, 0.0, out=out)  # rounding can leave -1e-7 for identical descriptors
-        return out
+        return out.astype(np.float32)
 
 
 def appearance_distance(a: np.ndarray, b: np.ndarray, bin_weights: np.ndarray) -> np.ndarray:

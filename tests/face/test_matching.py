@@ -7,7 +7,7 @@ from streamreen_face.align import apply_affine, fit_affine
 from streamreen import Frame
 from streamreen.testing import caps_of, make_node
 from streamreen_face.clustering import Distances, WindowClusterer, temporal_clusters
-from streamreen_face.features import BINS, REGIONS, FeatureExtractor, appearance_distance, bin_weights, make_regions
+from streamreen_face.features import BINS, REGIONS, DistanceIndex, FeatureExtractor, appearance_distance, bin_weights, make_regions
 from streamreen_face.lbp import UNIFORM_TABLE, lbp4, lbp8
 from streamreen_face.match_nodes import Clusterer
 from streamreen_face.selection import SPREAD_FLOOR, RunningStats, expression_distance, motion_distance, select_frame
@@ -71,6 +71,34 @@ def test_descriptor_layout_and_distance_properties():
     u[:, 1] = u[:, 60] = 1
     assert appearance_distance(a, b, bin_weights())[0, 0] == pytest.approx(1.0)
     assert sum(w for *_, w in REGIONS) == pytest.approx(1.0)
+
+
+def test_distance_index_equals_the_chi_squared_sum():
+    """Against the definition, term by term in float64, on sparse histograms (a third of the
+    bins empty, some empty in both) of unequal sums, a set that is not a multiple of the
+    block, and ``start``."""
+    rng = np.random.default_rng(5)
+    w = bin_weights()
+    m = 3 * DistanceIndex.BLOCK + 5
+
+    def histograms(n):
+        h = rng.uniform(0, 1, (n, 35, BINS)) * (rng.uniform(0, 1, (n, 35, BINS)) > 0.33)
+        h[:, :, 7] = 0
+        h[:, :, :59] /= h[:, :, :59].sum(-1, keepdims=True)
+        h[:, :, 59:] /= h[:, :, 59:].sum(-1, keepdims=True)
+        return h.reshape(n, -1).astype(np.float32)
+
+    members, queries = histograms(m) * rng.uniform(0.5, 1.5, (m, 1)).astype(np.float32), histograms(3)
+    queries[1] = members[100]
+    a, b = queries[:, None].astype(np.float64), members[None].astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        terms = np.where(a + b > 0, (a - b) ** 2 / (a + b), 0.0)
+    expected = (terms * w).sum(-1)
+    index = DistanceIndex(members, w)
+    assert len(index) == m
+    assert np.allclose(index.query(queries), expected, atol=2e-6)
+    assert np.allclose(index.query(queries, start=70), expected[:, 70:], atol=2e-6)
+    assert index.query(queries)[1, 100] < 2e-6 and index.query(queries[0]).shape == (1, m)
 
 
 def block_distances(labels):
