@@ -43,3 +43,15 @@ def test_file_played_live_end_to_end(clip_and_db, tmp_path):
     assert report.declared_latency_ms == pytest.approx(500.0)
     assert probe(out)["video"] == 30 - report.dropped
     assert report.latency_ms()[2] < 1500 + 200
+
+
+def test_live_pipelines_pass_the_camera_size_and_the_detection_scale_on(clip_and_db, tmp_path):
+    video, db = clip_and_db
+    graph = load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(tmp_path / "o.mp4"), "detect_scale": "0.5"})
+    assert graph.nodes["track"].props.detect_scale == 0.5
+    with pytest.raises(PipelineError) as info:
+        load_pipeline(ROOT / "pipelines" / "live.yaml", {"db": str(db), "device": "/dev/video-none", "width": "8", "height": "720",
+                                                         "detect_scale": "2", "output": str(tmp_path / "o.mp4")})
+    problems = [str(p) for p in info.value.problems]
+    assert any("'cam'" in p and "width" in p for p in problems), problems
+    assert any("'track'" in p and "detect_scale" in p for p in problems), problems
