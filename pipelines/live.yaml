@@ -2,7 +2,7 @@
 #
 #   streamreen run pipelines/camera-source-db.yaml db=USER.srcdb          (once: record the user)
 #   streamreen run pipelines/live.yaml db=USER.srcdb [max_latency=500ms] [device=/dev/video0]
-#   streamreen run pipelines/live.yaml db=USER.srcdb input=clip.mp4        (a file, paced like a camera)
+#   streamreen run pipelines/live-file.yaml db=USER.srcdb input=clip.mp4   (a file, paced like a camera)
 #   streamreen run pipelines/live.yaml db=USER.srcdb width=1280 height=720 detect_scale=0.5
 #   watch: ffplay udp://127.0.0.1:5000
 #

@@ -1,5 +1,7 @@
 """Every shipped pipeline validates with example parameters (and runs where it can here)."""
 
+import re
+
 import pytest
 
 from conftest import ROOT, probe
@@ -33,3 +35,21 @@ def test_pipeline_documents_itself(path):
 @pytest.mark.parametrize("path", sorted(PIPELINES.glob("*.yaml")), ids=lambda p: p.name)
 def test_pipeline_file_is_well_formed(path):
     assert [str(p) for p in load_yaml(path).problems] == []
+
+
+def documented_runs():
+    """Every ``streamreen run pipelines/NAME.yaml key=value ...`` in the pipelines' headers,
+    the README and docs/, as (where, pipeline file, [keys])."""
+    found = []
+    for doc in [*sorted(PIPELINES.glob("*.yaml")), ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for number, line in enumerate(doc.read_text().splitlines(), 1):
+            for name, args in re.findall(r"streamreen run pipelines/([\w-]+\.yaml)((?: +\[?[\w-]+=[^ `|\]]*\]?)*)", line):
+                found.append((f"{doc.name}:{number}", PIPELINES / name, re.findall(r"([\w-]+)=", args)))
+    return found
+
+
+@pytest.mark.parametrize("where, path, keys", documented_runs(), ids=lambda v: v if isinstance(v, str) else "")
+def test_documented_commands_name_parameters_the_pipeline_takes(where, path, keys):
+    assert path.is_file(), f"{where}: no pipeline {path.name}"
+    params = load_yaml(path).params
+    assert keys and set(keys) <= set(params), f"{where}: {path.name} takes {sorted(params)}, not {sorted(set(keys) - set(params))}"
