@@ -79,8 +79,12 @@ class Tracker(Node):
         p = self.props
         if p.backend not in backend_names():
             raise ValueError(f"unknown landmark backend '{p.backend}' (there are: {', '.join(backend_names())})")
+        if p.backend == "onnx" and not p.onnx_model:
+            raise ValueError("backend=onnx needs onnx_model=FILE, an ONNX landmark model")
+        if p.backend == "onnx" and Path(p.onnx_model).is_dir():
+            raise ValueError(f"onnx_model: {p.onnx_model} is a folder, not an ONNX file")
         if p.backend == "onnx" and not Path(p.onnx_model).is_file():
-            raise ValueError(f"backend=onnx needs onnx_model, an ONNX file; found {p.onnx_model!r}")
+            raise ValueError(f"onnx_model not found: {p.onnx_model}")
         if p.select == "id" and p.track_id is None:
             raise ValueError("select=id needs track_id")
         if p.min_key_gap > p.max_key_gap:
@@ -90,6 +94,7 @@ class Tracker(Node):
         p = self.props
         live = bool(caps["sink"].extra.get("live"))
         self._bidirectional = p.correct and (p.mode == "bidirectional" or (p.mode == "auto" and not live))
+        self._backend = self._make_backend()  # here, so that a model that does not load is refused with the pipeline
         out = super().configure(caps)
         tracking = ("bidirectional" if self._bidirectional else "causal") if p.correct else "fit"
         return out.replace(extra={**out.extra, "tracker": dataclasses.asdict(p), "tracking": tracking})
@@ -98,12 +103,17 @@ class Tracker(Node):
         bidirectional = getattr(self, "_bidirectional", self.props.mode == "bidirectional")
         return self.props.max_key_gap if bidirectional else 0
 
-    def start(self) -> None:
+    def _make_backend(self):
         p = self.props
         options = {}
         if p.backend == "onnx":
             options = {"model": p.onnx_model, "layout_map": p.onnx_layout, "input_size": p.onnx_input_size, "crop_scale": p.onnx_crop_scale}
-        self._tracker = FaceTracker(make_backend(p.backend, **options), HogDetector(p.detect_scale),
+        return make_backend(p.backend, **options)
+
+    def start(self) -> None:
+        p = self.props
+        backend = getattr(self, "_backend", None) or self._make_backend()
+        self._tracker = FaceTracker(backend, HogDetector(p.detect_scale),
                                     redetect_every=p.redetect_every, min_confidence=p.min_confidence,
                                     cut_threshold=p.cut_threshold, select=p.select, track_id=p.track_id,
                                     lost_detect_every=p.lost_detect_every)

@@ -98,8 +98,15 @@ def test_tracker_node_runs_the_onnx_backend(tmp_path):
 
 
 def test_missing_or_broken_models(tmp_path):
-    with pytest.raises(PipelineError, match="backend=onnx needs onnx_model"):
+    with pytest.raises(PipelineError, match="backend=onnx needs onnx_model=FILE"):
+        launch_pipeline("testsrc ! tracker backend=onnx ! nullsink")
+    with pytest.raises(PipelineError, match="onnx_model not found: .*none.onnx"):
         launch_pipeline(f"testsrc ! tracker backend=onnx onnx_model={tmp_path}/none.onnx ! nullsink")
+    with pytest.raises(PipelineError, match="is a folder, not an ONNX file"):
+        launch_pipeline(f"testsrc ! tracker backend=onnx onnx_model={tmp_path} ! nullsink")
     (tmp_path / "bad.onnx").write_bytes(b"not a model")
     with pytest.raises(MediaError, match="cannot load ONNX model"):
         make_backend("onnx", model=str(tmp_path / "bad.onnx"))
+    # a model that does not load is refused with the pipeline, before any frame (it was exit 1 once running)
+    with pytest.raises(PipelineError, match="node 'tracker0': cannot load ONNX model"):
+        launch_pipeline(f"testsrc ! tracker backend=onnx onnx_model={tmp_path}/bad.onnx ! nullsink")
