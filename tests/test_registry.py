@@ -161,3 +161,13 @@ def test_every_registered_node_and_property_is_documented():
 def test_public_names_are_exactly_all():
     public = {n for n in dir(streamreen) if not n.startswith("_")} - {"testing"}
     assert public == set(streamreen.__all__)
+
+
+def test_a_whole_part_of_one_name_is_meant_before_a_near_spelling():
+    from streamreen._suggest import did_you_mean
+
+    props = ["backend", "onnx_model", "onnx_layout", "detect_scale", "onnx_crop_scale", "mode"]
+    assert did_you_mean("model", props) == "did you mean 'onnx_model'?"
+    assert did_you_mean("mdoe", props) == "did you mean 'mode'?"
+    assert did_you_mean("scale", props) is None  # a part of two names: no guess
+    assert did_you_mean("oldest", ["drop-oldest", "drop-newest", "block"]) == "did you mean 'drop-oldest'?"
