@@ -55,3 +55,8 @@ def test_live_pipelines_pass_the_camera_size_and_the_detection_scale_on(clip_and
     problems = [str(p) for p in info.value.problems]
     assert any("'cam'" in p and "width" in p for p in problems), problems
     assert any("'track'" in p and "detect_scale" in p for p in problems), problems
+    for name, params in (("camera-view.yaml", {"output": str(tmp_path / "c.mp4")}), ("camera-source-db.yaml", {"db": str(tmp_path / "u.srcdb")})):
+        with pytest.raises(PipelineError) as info:
+            load_pipeline(ROOT / "pipelines" / name, {**params, "device": "/dev/video-none", "width": "8"})
+        problems = [str(p) for p in info.value.problems]
+        assert not any("unknown parameter" in p for p in problems) and any("'cam'" in p and "width" in p for p in problems), problems
