@@ -12,7 +12,7 @@ import numpy as np
 
 from streamreen import Caps, Frame, Node, prop
 
-from .backends import backend_names, make_backend
+from .backends import LandmarkBackend, backend_names, make_backend
 from .correction import CorrectionParams, Corrector
 from .detection import HogDetector
 from .tracking import FaceTracker, Observation, repeats, shrink
@@ -103,7 +103,7 @@ class Tracker(Node):
         bidirectional = getattr(self, "_bidirectional", self.props.mode == "bidirectional")
         return self.props.max_key_gap if bidirectional else 0
 
-    def _make_backend(self):
+    def _make_backend(self) -> LandmarkBackend:
         p = self.props
         options = {}
         if p.backend == "onnx":
