@@ -79,12 +79,13 @@ class Tracker(Node):
         p = self.props
         if p.backend not in backend_names():
             raise ValueError(f"unknown landmark backend '{p.backend}' (there are: {', '.join(backend_names())})")
-        if p.backend == "onnx" and not p.onnx_model:
-            raise ValueError("backend=onnx needs onnx_model=FILE, an ONNX landmark model")
-        if p.backend == "onnx" and Path(p.onnx_model).is_dir():
-            raise ValueError(f"onnx_model: {p.onnx_model} is a folder, not an ONNX file")
-        if p.backend == "onnx" and not Path(p.onnx_model).is_file():
-            raise ValueError(f"onnx_model not found: {p.onnx_model}")
+        if p.backend == "onnx":
+            if not p.onnx_model:
+                raise ValueError("backend=onnx needs onnx_model=FILE, an ONNX landmark model")
+            if Path(p.onnx_model).is_dir():
+                raise ValueError(f"onnx_model: {p.onnx_model} is a folder, not an ONNX file")
+            if not Path(p.onnx_model).is_file():
+                raise ValueError(f"onnx_model not found: {p.onnx_model}")
         if p.select == "id" and p.track_id is None:
             raise ValueError("select=id needs track_id")
         if p.min_key_gap > p.max_key_gap:
@@ -112,8 +113,7 @@ class Tracker(Node):
 
     def start(self) -> None:
         p = self.props
-        backend = getattr(self, "_backend", None) or self._make_backend()
-        self._tracker = FaceTracker(backend, HogDetector(p.detect_scale),
+        self._tracker = FaceTracker(self._backend, HogDetector(p.detect_scale),
                                     redetect_every=p.redetect_every, min_confidence=p.min_confidence,
                                     cut_threshold=p.cut_threshold, select=p.select, track_id=p.track_id,
                                     lost_detect_every=p.lost_detect_every)
