@@ -8,7 +8,7 @@ entry points, or ``$STREAMREEN_PLUGIN_PATH`` folders).
 from ._args import at_least
 from ._bus import MESSAGE_KINDS, Bus, Message
 from ._caps import Caps
-from ._files import check_output_folder, part_path, stale_parts, write_atomic
+from ._files import check_input_file, check_output_folder, part_path, stale_parts, write_atomic
 from ._errors import MediaError, NodeError, PipelineError, PluginError, Problem, StreamreenError, media_error
 from ._frame import CHANNEL_ORDER, EOS, Frame
 from ._graph import Graph, Link
@@ -47,6 +47,7 @@ __all__ = [
     "RunReport",
     "StreamreenError",
     "at_least",
+    "check_input_file",
     "check_output_folder",
     "default_registry",
     "launch_pipeline",

@@ -70,6 +70,15 @@ def write_atomic(location: str | os.PathLike[str], data: bytes | str) -> None:
     os.replace(part, location)
 
 
+def check_input_file(location: str | os.PathLike[str], what: str, kind: str, *, missing: str = "", hint: str = "") -> None:
+    """ValueError when the file ``location`` to be read is a folder ("WHAT is a folder, not
+    KIND: ...") or absent ("MISSING not found: ...HINT", MISSING defaulting to WHAT)."""
+    if Path(location).is_dir():
+        raise ValueError(f"{what} is a folder, not {kind}: {location}")
+    if not Path(location).is_file():
+        raise ValueError(f"{missing or what} not found: {location}{hint}")
+
+
 def check_output_folder(location: str | os.PathLike[str], what: str = "output") -> None:
     """ValueError when the folder ``location`` would be written into is missing or read-only,
     or when ``location`` is itself a folder."""

@@ -1,4 +1,4 @@
-"""The core's output-file helpers."""
+"""The core's file helpers."""
 
 import os
 import subprocess
@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import exited_pid
-from streamreen import check_output_folder, part_path, stale_parts, write_atomic
+from streamreen import check_input_file, check_output_folder, part_path, stale_parts, write_atomic
 from streamreen._files import _host
 
 
@@ -68,3 +68,12 @@ def test_check_output_folder(tmp_path):
         check_output_folder(tmp_path / "notes.txt" / "o.mp4")
     with pytest.raises(ValueError, match="report folder does not exist"):
         check_output_folder(tmp_path / "missing" / "r.json", "report")
+
+
+def test_check_input_file_says_folder_or_missing(tmp_path):
+    (tmp_path / "m.onnx").write_bytes(b"x")
+    check_input_file(tmp_path / "m.onnx", "model", "a model")
+    with pytest.raises(ValueError, match=r"^model is a folder, not a model: "):
+        check_input_file(tmp_path, "model", "a model")
+    with pytest.raises(ValueError, match=r"^model file not found: .*none.onnx; see the docs$"):
+        check_input_file(tmp_path / "none.onnx", "model", "a model", missing="model file", hint="; see the docs")

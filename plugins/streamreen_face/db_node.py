@@ -4,10 +4,9 @@ checked before any frame, and the database loaded (or built on demand) in ``star
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from streamreen import MediaError, Node, prop
+from streamreen import MediaError, Node, check_input_file, prop
 from streamreen_io import open_input
 
 from .database import check_version, open_database, read_header
@@ -22,10 +21,7 @@ class DbProps:
 def check_db_props(props: Any) -> None:
     """ValueError when neither a usable db nor a source is given (checked before frames)."""
     if props.source:
-        if Path(props.source).is_dir():
-            raise ValueError(f"source is a folder, not a video: {props.source}")
-        if not Path(props.source).is_file():
-            raise ValueError(f"source video not found: {props.source}")
+        check_input_file(props.source, "source", "a video", missing="source video")
         try:
             open_input(props.source).close()
         except MediaError as exc:
@@ -33,10 +29,8 @@ def check_db_props(props: Any) -> None:
         return
     if not props.db:
         raise ValueError("needs db=FILE (a source database) or source=VIDEO (to build one)")
-    if Path(props.db).is_dir():
-        raise ValueError(f"db is a folder, not a source database: {props.db}")
-    if not Path(props.db).is_file():
-        raise ValueError(f"source database not found: {props.db}; build it with pipelines/source-db.yaml, or give source=VIDEO to build it here")
+    check_input_file(props.db, "db", "a source database", missing="source database",
+                     hint="; build it with pipelines/source-db.yaml, or give source=VIDEO to build it here")
     try:
         check_version(props.db, read_header(props.db))
     except MediaError as exc:

@@ -5,12 +5,11 @@ from __future__ import annotations
 from collections import OrderedDict
 import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
 
-from streamreen import Caps, Frame, Node, prop
+from streamreen import Caps, Frame, Node, check_input_file, prop
 
 from .backends import LandmarkBackend, backend_names, make_backend
 from .correction import CorrectionParams, Corrector
@@ -82,10 +81,7 @@ class Tracker(Node):
         if p.backend == "onnx":
             if not p.onnx_model:
                 raise ValueError("backend=onnx needs onnx_model=FILE, an ONNX landmark model")
-            if Path(p.onnx_model).is_dir():
-                raise ValueError(f"onnx_model: {p.onnx_model} is a folder, not an ONNX file")
-            if not Path(p.onnx_model).is_file():
-                raise ValueError(f"onnx_model not found: {p.onnx_model}")
+            check_input_file(p.onnx_model, "onnx_model", "an ONNX file")
         if p.select == "id" and p.track_id is None:
             raise ValueError("select=id needs track_id")
         if p.min_key_gap > p.max_key_gap:
