@@ -54,13 +54,28 @@ def _run_options(p: argparse.ArgumentParser) -> None:
     _common(p)
 
 
+class _RunHelp(argparse.Action):
+    """``run -h``: the usual help, then the named pipeline's description and parameters."""
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN001
+        parser.print_help()
+        pipeline = getattr(namespace, "pipeline", None)
+        if pipeline:
+            print()
+            code = describe_pipeline(Path(pipeline))
+            parser.exit(code and EXIT_USAGE)
+        parser.exit()
+
+
 def build_parser(commands: Sequence[importlib.metadata.EntryPoint] = ()) -> argparse.ArgumentParser:
     """The argument parser, with the sub-commands that plugins register."""
     parser = argparse.ArgumentParser(prog="streamreen", description="Run streaming frame-processing pipelines.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    p = sub.add_parser("run", help="run a YAML pipeline file", description="Run a YAML pipeline file; key=value sets its parameters.")
+    p = sub.add_parser("run", help="run a YAML pipeline file", description="Run a YAML pipeline file; key=value sets its parameters.",
+                       add_help=False)
+    p.add_argument("-h", "--help", action=_RunHelp, nargs=0, help="show this help, and the pipeline's parameters when it is named first")
     p.add_argument("pipeline", nargs="?", help="the pipeline file")
     p.add_argument("--list", nargs="?", const="pipelines", metavar="DIR", help="list the pipelines in DIR (default ./pipelines) with their parameters")
     p.add_argument("params", nargs="*", metavar="key=value", help="pipeline parameters")
@@ -198,8 +213,6 @@ def _check_report_clash(args: argparse.Namespace, graph: Graph) -> None:
 
 def list_pipelines(folder: str) -> int:
     """Print every pipeline file in ``folder`` with its description and parameters."""
-    from ._yaml_loader import load_yaml
-
     if Path(folder).is_file():
         print(f"error: --list takes a folder; {folder} is a file (run it: streamreen run {folder})", file=sys.stderr)
         return EXIT_USAGE
@@ -207,12 +220,23 @@ def list_pipelines(folder: str) -> int:
     if not paths:
         print(f"error: no pipeline files (*.yaml) in {folder}", file=sys.stderr)
         return EXIT_USAGE
-    for path in paths:
+    return max(describe_pipeline(path) for path in paths)
+
+
+def describe_pipeline(path: Path) -> int:
+    """Print one pipeline file's description and parameters; EXIT_USAGE if it cannot be read."""
+    from ._yaml_loader import load_yaml
+
+    try:
         spec = load_yaml(path)
-        print(f"{path}\n  {spec.description or '(no description)'}")
-        for param in spec.params.values():
-            default = "required" if param.required else f"default {param.default!r}"
-            print(f"    {param.name}=...  {param.help} ({default})")
+    except PipelineError as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"{path}\n  {spec.description or '(no description)'}")
+    for param in spec.params.values():
+        default = "required" if param.required else f"default {param.default!r}"
+        print(f"    {param.name}=...  {param.help} ({default})")
     return EXIT_OK
 
 

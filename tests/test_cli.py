@@ -36,6 +36,21 @@ def test_run_yaml_with_params(clip, tmp_path):
     assert probe(out)["video"] == 30
 
 
+def test_run_help_with_a_pipeline_shows_its_parameters(tmp_path):
+    pipe = tmp_path / "p.yaml"
+    pipe.write_text("description: Copy a clip.\nparams:\n  input: {help: the clip to copy}\n  crf: {default: 30, help: quality}\n"
+                    "nodes:\n  a: {type: decoder, location: \"${input}\"}\n  b: {type: nullsink}\nlinks: [a -> b]\n")
+    r = run_cli("run", str(pipe), "--help")
+    assert r.returncode == 0, r.stderr
+    assert "usage: streamreen run" in r.stdout
+    assert "Copy a clip." in r.stdout and "input=...  the clip to copy (required)" in r.stdout and "crf=...  quality (default 30)" in r.stdout
+    r = run_cli("run", "-h")
+    assert r.returncode == 0 and "usage: streamreen run" in r.stdout and "required" not in r.stdout
+    (tmp_path / "bad.yaml").write_text("nodes: [\n")
+    r = run_cli("run", str(tmp_path / "bad.yaml"), "-h")
+    assert r.returncode == 2 and "not valid YAML" in r.stderr
+
+
 def test_launch_pieces_keep_a_value_with_spaces(tmp_path):
     out = tmp_path / "my take 2!.mp4"
     r = run_cli("launch", "testsrc count=3", "!", "encoder", f"location={out}")  # as a shell passes them
