@@ -19,7 +19,7 @@ def to_dot(graph: Graph) -> str:
         for key, value in vars(node.props).items():
             if value == _default(node.Props, key) or value in ("", None):
                 continue
-            text = str(value)
+            text = str(value).lower() if isinstance(value, bool) else str(value)  # as YAML writes it
             details.append(f"{key}={text if len(text) < 24 else '…' + text[-22:]}")
         if node.lookahead():
             details.append(f"lookahead {node.lookahead()} frames")

@@ -121,11 +121,13 @@ def test_inspect_lists_and_describes():
 
 def test_graph_writes_dot(tmp_path):
     pipe = tmp_path / "p.yaml"
-    pipe.write_text("nodes:\n  a: {type: testsrc}\n  t: {type: tee}\n  b: {type: nullsink}\n  c: {type: nullsink}\nlinks: [a -> t, t -> b, t -> c]\n")
+    pipe.write_text("nodes:\n  a: {type: testsrc}\n  t: {type: tee}\n  b: {type: nullsink}\n  c: {type: encoder, location: o.mp4, audio: false}\n"
+                    "links: [a -> t, t -> b, t -> c]\n")
     r = run_cli("graph", str(pipe), "-o", str(tmp_path / "g.dot"))
     assert r.returncode == 0, r.stderr
     dot = (tmp_path / "g.dot").read_text()
     assert dot.startswith("digraph") and '"t" -> "b"' in dot and '"t" -> "c"' in dot
+    assert "location=o.mp4\\naudio=false" in dot
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
