@@ -57,7 +57,7 @@ def _run_options(p: argparse.ArgumentParser) -> None:
 class _RunHelp(argparse.Action):
     """``run -h``: the usual help, then the named pipeline's description and parameters."""
 
-    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN001
+    def __call__(self, parser, namespace, values, option_string=None):
         parser.print_help()
         pipeline = getattr(namespace, "pipeline", None)
         if pipeline:
@@ -75,7 +75,7 @@ def build_parser(commands: Sequence[importlib.metadata.EntryPoint] = ()) -> argp
 
     p = sub.add_parser("run", help="run a YAML pipeline file", description="Run a YAML pipeline file; key=value sets its parameters.",
                        add_help=False)
-    p.add_argument("-h", "--help", action=_RunHelp, nargs=0, help="show this help, and the pipeline's parameters when it is named first")
+    p.add_argument("-h", "--help", action=_RunHelp, nargs=0, help="show this help, and the pipeline's parameters when its file comes before -h")
     p.add_argument("pipeline", nargs="?", help="the pipeline file")
     p.add_argument("--list", nargs="?", const="pipelines", metavar="DIR", help="list the pipelines in DIR (default ./pipelines) with their parameters")
     p.add_argument("params", nargs="*", metavar="key=value", help="pipeline parameters")

@@ -49,6 +49,8 @@ def test_run_help_with_a_pipeline_shows_its_parameters(tmp_path):
     (tmp_path / "bad.yaml").write_text("nodes: [\n")
     r = run_cli("run", str(tmp_path / "bad.yaml"), "-h")
     assert r.returncode == 2 and "not valid YAML" in r.stderr
+    r = run_cli("run", "--list", str(tmp_path))  # the broken file is named, the others still listed
+    assert r.returncode == 2 and "bad.yaml:2: not valid YAML" in r.stderr and "Copy a clip." in r.stdout
 
 
 def test_launch_pieces_keep_a_value_with_spaces(tmp_path):
