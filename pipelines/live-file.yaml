@@ -12,13 +12,14 @@ params:
   loop: {default: 1, help: how many times to play it}
   max_latency: {default: 500ms, help: "latency budget from capture to output"}
   window: {default: 10, help: "clustering lookahead window in frames"}
-  detect_scale: {default: 1.0, help: "image scale for face detection; 0.5 for 1280x720 and larger (a face under 160 px then costs a second, full-size try)"}
+  detect_scale: {default: 1.0, help: "image scale for face detection, at most; a face needs about 80 px at that scale, or costs a second, full-size try"}
+  detect_width: {default: 640, help: "frames wider than this are scaled down to it for face detection (1280x720: half size); 0 = no limit"}
   wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
   output: {default: live.mp4, help: the recording}
   report: {default: "", help: "also write the clusters and selections as JSON here"}
 nodes:
   src: {type: decoder, location: "${input}", live: true, loop: "${loop}"}
-  track: {type: tracker, mode: causal, detect_scale: "${detect_scale}"}
+  track: {type: tracker, mode: causal, detect_scale: "${detect_scale}", detect_width: "${detect_width}"}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}"}

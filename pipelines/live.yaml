@@ -3,7 +3,7 @@
 #   streamreen run pipelines/camera-source-db.yaml db=USER.srcdb          (once: record the user)
 #   streamreen run pipelines/live.yaml db=USER.srcdb [max_latency=500ms] [device=/dev/video0]
 #   streamreen run pipelines/live-file.yaml db=USER.srcdb input=clip.mp4   (a file, paced like a camera)
-#   streamreen run pipelines/live.yaml db=USER.srcdb width=1280 height=720 detect_scale=0.5
+#   streamreen run pipelines/live.yaml db=USER.srcdb width=1280 height=720   (detected at 640 px wide)
 #   watch: ffplay udp://127.0.0.1:5000
 #
 # The load-time check refuses a budget the windows cannot fit: clusterer window (10 frames)
@@ -19,14 +19,15 @@ params:
   height: {default: 480, help: "camera height requested"}
   max_latency: {default: 500ms, help: "latency budget from capture to output"}
   window: {default: 10, help: "clustering lookahead window in frames"}
-  detect_scale: {default: 1.0, help: "image scale for face detection; 0.5 for 1280x720 and larger (a face under 160 px then costs a second, full-size try)"}
+  detect_scale: {default: 1.0, help: "image scale for face detection, at most; a face needs about 80 px at that scale, or costs a second, full-size try"}
+  detect_width: {default: 640, help: "frames wider than this are scaled down to it for face detection (1280x720: half size); 0 = no limit"}
   wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
   port: {default: 5000, help: UDP port on 127.0.0.1 for viewing}
   output: {default: live.mp4, help: the recording}
   report: {default: "", help: "also write the clusters and selections as JSON here"}
 nodes:
   cam: {type: webcam, device: "${device}", width: "${width}", height: "${height}"}
-  track: {type: tracker, mode: causal, detect_scale: "${detect_scale}"}
+  track: {type: tracker, mode: causal, detect_scale: "${detect_scale}", detect_width: "${detect_width}"}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}"}

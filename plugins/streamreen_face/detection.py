@@ -23,18 +23,27 @@ class Detection:
 
 class HogDetector:
     """dlib's HOG detector, run on a downscaled image first (fast) and at full size, then
-    upsampled, only when nothing was found (small faces)."""
+    upsampled, only when nothing was found (small faces).
 
-    def __init__(self, scale: float = 1.0, min_score: float = 0.0) -> None:
+    The first try is at ``scale``, or smaller where that leaves the image wider than
+    ``max_width`` pixels (0: no limit)."""
+
+    def __init__(self, scale: float = 1.0, min_score: float = 0.0, max_width: int = 0) -> None:
         import dlib
 
         self._detector = dlib.get_frontal_face_detector()
         self.scale = scale
         self.min_score = min_score
+        self.max_width = max_width
+
+    def first_scale(self, width: int) -> float:
+        """The scale of the first try on an image ``width`` pixels wide."""
+        return min(self.scale, self.max_width / width) if self.max_width and width > self.max_width else self.scale
 
     def detect(self, gray: np.ndarray) -> list[Detection]:
         """Faces in a (H, W) uint8 image, best score first."""
-        attempts = [(self.scale, 0)] if self.scale < 1 else []
+        first = self.first_scale(gray.shape[1])
+        attempts = [(first, 0)] if first < 1 else []
         attempts += [(1.0, 0), (1.0, 1)]
         for scale, upsample in attempts:
             image = gray if scale == 1 else cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)

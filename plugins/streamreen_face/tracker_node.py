@@ -28,6 +28,7 @@ class TrackerProps:
     onnx_input_size: int = prop(0, min=0, doc="input side in pixels when the model leaves it open (backend=onnx)")
     onnx_crop_scale: float = prop(1.2, min=0.5, max=4, doc="crop side over the face box's longer side (backend=onnx)")
     detect_scale: float = prop(1.0, min=0.1, max=1, doc="image scale for face detection; below 1 is faster but misses small faces (full size is tried when nothing is found)")
+    detect_width: int = prop(0, min=0, doc="detect on frames scaled down to at most this width first, if detect_scale leaves them wider (0: no limit)")
     redetect_every: int = prop(30, min=1, doc="run the detector at least every this many frames")
     min_confidence: float = prop(0.3, min=0, max=1, doc="below this fit confidence the face is re-detected, then given up")
     cut_threshold: float = prop(30.0, min=1, doc="mean grey-level change of a 32x32 thumbnail that counts as a scene cut")
@@ -109,7 +110,7 @@ class Tracker(Node):
 
     def start(self) -> None:
         p = self.props
-        self._tracker = FaceTracker(self._backend, HogDetector(p.detect_scale),
+        self._tracker = FaceTracker(self._backend, HogDetector(p.detect_scale, max_width=p.detect_width),
                                     redetect_every=p.redetect_every, min_confidence=p.min_confidence,
                                     cut_threshold=p.cut_threshold, select=p.select, track_id=p.track_id,
                                     lost_detect_every=p.lost_detect_every)

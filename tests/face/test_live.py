@@ -48,7 +48,9 @@ def test_file_played_live_end_to_end(clip_and_db, tmp_path):
 def test_live_pipelines_pass_the_camera_size_and_the_detection_scale_on(clip_and_db, tmp_path):
     video, db = clip_and_db
     graph = load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(tmp_path / "o.mp4"), "detect_scale": "0.5"})
-    assert graph.nodes["track"].props.detect_scale == 0.5
+    assert graph.nodes["track"].props.detect_scale == 0.5 and graph.nodes["track"].props.detect_width == 640
+    graph = load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(tmp_path / "o.mp4"), "detect_width": "0"})
+    assert graph.nodes["track"].props.detect_width == 0
     with pytest.raises(PipelineError) as info:
         load_pipeline(ROOT / "pipelines" / "live.yaml", {"db": str(db), "device": "/dev/video-none", "width": "8", "height": "720",
                                                          "detect_scale": "2", "output": str(tmp_path / "o.mp4")})

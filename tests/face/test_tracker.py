@@ -276,3 +276,30 @@ def test_repeats_count_towards_the_bidirectional_wait():
     assert [f.index for f in emitted] == list(range(40))
     assert sum(f.meta["repeat"] for f in emitted) == 20
     assert 7 <= held <= 8  # without counting the repeats: 14
+
+
+def test_detection_on_wide_frames_starts_at_max_width():
+    """detect_width: a frame wider than it is first searched at that width; a narrower one
+    at full size; detect_scale still wins when it is smaller. The face is found either way."""
+    from streamreen_face.detection import HogDetector
+
+    face = cv2.cvtColor(portrait(), cv2.COLOR_RGB2GRAY)  # 512 x 512, the face about 130 px
+    wide = cv2.copyMakeBorder(cv2.resize(face, (1024, 1024)), 0, 0, 128, 128, cv2.BORDER_REPLICATE)  # 1280 wide
+    class Spy:  # records the width of every image the detector is run on
+        def __init__(self, inner):
+            self.inner = inner
+
+        def run(self, image, upsample, score):
+            widths.append(image.shape[1])
+            return self.inner.run(image, upsample, score)
+
+    detector = HogDetector(max_width=640)
+    widths = []
+    detector._detector = Spy(detector._detector)
+    found = detector.detect(wide)
+    assert widths[0] == 640 and found
+    assert abs(found[0].box[0] - 2 * HogDetector().detect(face)[0].box[0] - 128) < 30  # back in the wide frame's pixels
+    widths.clear()
+    assert detector.detect(face) and widths[0] == 512
+    assert HogDetector(0.25, max_width=640).first_scale(1280) == 0.25
+    assert HogDetector(1.0).first_scale(4000) == 1.0
