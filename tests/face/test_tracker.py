@@ -285,6 +285,7 @@ def test_detection_on_wide_frames_starts_at_max_width():
 
     face = cv2.cvtColor(portrait(), cv2.COLOR_RGB2GRAY)  # 512 x 512, the face about 130 px
     wide = cv2.copyMakeBorder(cv2.resize(face, (1024, 1024)), 0, 0, 128, 128, cv2.BORDER_REPLICATE)  # 1280 wide
+
     class Spy:  # records the width of every image the detector is run on
         def __init__(self, inner):
             self.inner = inner
