@@ -11,6 +11,7 @@ import importlib.metadata
 import json
 import logging
 import os
+import re
 import shlex
 import signal
 import sys
@@ -360,7 +361,7 @@ def _launch_line(pieces: Sequence[str]) -> str:
     typed without quoting the whole line) is quoted again."""
     def piece(text: str) -> str:
         key, _, value = text.partition("=")
-        quote = value and not any(c.isspace() for c in key) and not looks_like_caps(text) and any(c.isspace() or c in "'\"!()" for c in value)
+        quote = value and re.fullmatch(r"[A-Za-z_][\w-]*", key) and not looks_like_caps(text) and any(c.isspace() or c in "'\"!()" for c in value)
         return f"{key}={shlex.quote(value)}" if quote else text
 
     return " ".join(piece(p) for p in pieces)

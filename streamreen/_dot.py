@@ -30,7 +30,11 @@ def to_dot(graph: Graph) -> str:
             details.append(f"lookahead {node.lookahead()} frames")
         label = "\\n".join([f"{name} ({node.type_name})"] + details).replace('"', '\\"')
         color = "#e4f4e4" if node.is_source() else ("#fbeee4" if not node.outputs else "#eef3fb")
-        lines.append(f'  "{name}" [label="{label}", fillcolor="{color}"];')
+        style = ""
+        if name in graph.idle:  # drawn as written, marked as not running
+            label += "\\n(gets no frames: does not run)"
+            color, style = "#f2f2f2", ', style="rounded,filled,dashed"'
+        lines.append(f'  "{name}" [label="{label}", fillcolor="{color}"{style}];')
     for link in graph.links:
         src = graph.nodes[link.src]
         caps = src.out_caps

@@ -39,6 +39,10 @@ class Graph:
     """The pipeline file's own ``record`` folder, if it sets one (a live run is recorded there)."""
     spec: PipelineSpec | None = field(default=None, repr=False, compare=False)
     """The description the graph was built from (a recording keeps it)."""
+    idle: dict[str, str] = field(default_factory=dict)
+    """Nodes that can get no frames, each with why: an input pad linked nowhere, or a node
+    before it that is idle. They are drawn but not configured, and a run leaves them out
+    with a warning, as gst-launch accepts such lines and their elements never see data."""
 
     def files(self) -> list[tuple[str, str, str, str]]:
         """(``"read"`` or ``"write"``, path, node, property) of every file the nodes name."""
@@ -56,6 +60,21 @@ class Graph:
     def live(self) -> bool:
         """True when any source is live (a camera, or a file paced at its native rate)."""
         return is_live(self.nodes)
+
+    def idle_chains(self) -> list[tuple[str, str, list[str]]]:
+        """Each idle node that no idle node feeds, with why it is idle and the idle nodes
+        after it (topological order): one entry per place a line leaves a pad unlinked."""
+        chains = []
+        for name, why in self.idle.items():
+            if any(link.src in self.idle for link in self.inputs_of(name)):
+                continue
+            after, seen = [], {name}
+            for other in self.idle:
+                if other not in seen and any(link.src in seen for link in self.inputs_of(other)):
+                    seen.add(other)
+                    after.append(other)
+            chains.append((name, why, after))
+        return chains
 
     def lookahead_ms(self) -> tuple[float, list[tuple[str, float]]]:
         """The largest declared lookahead along any source-to-sink path, in milliseconds,
@@ -151,20 +170,11 @@ def build_graph(spec: PipelineSpec, registry: Registry, *, max_latency_ms: float
     problems += linker.problems
     links, used_inputs, tainted, cut_off = linker.links, linker.used_inputs, linker.tainted, linker.cut_off
 
-    for name, node in nodes.items():
-        if name in tainted:
-            continue
-        at = where[name]
-        for pad in node.inputs:
-            if not pad.endswith("_%u") and pad not in used_inputs[name]:
-                problems.append(Problem(f"input pad '{pad}' is not linked", file, lines[name], name, **at))
-        if node.inputs and not used_inputs[name] and any(p.endswith("_%u") for p in node.inputs):
-            problems.append(Problem("has no input linked", file, lines[name], name, **at))
-
     order, cyclic = _topological(list(nodes), links)
     if cyclic:  # through a group, which the check by name above cannot follow
         problems.append(Problem(f"the graph has a cycle through {', '.join(sorted(cyclic))}; pipelines must be acyclic", file))
         raise PipelineError(problems)
+    idle = idle_nodes(nodes, links, used_inputs, order, skip=tainted)
 
     failed: set[str] = cut_off | spec.incomplete | {n for n in nodes if any(p.node == n for p in problems)}
     for name in order:  # properties first, so that a node fed by a failing one still says what is wrong with it
@@ -178,7 +188,7 @@ def build_graph(spec: PipelineSpec, registry: Registry, *, max_latency_ms: float
     for name in order:
         node = nodes[name]
         caps: dict[str, Caps] = {}
-        if name in failed:
+        if name in failed or name in idle:
             continue
         for link in sorted((lk for lk in links if lk.dst == name), key=lambda lk: lk.dst_pad):
             upstream = nodes[link.src].out_caps
@@ -209,7 +219,27 @@ def build_graph(spec: PipelineSpec, registry: Registry, *, max_latency_ms: float
         raise PipelineError(_merged(sorted(problems, key=lambda p: (p.line or 0, p.column or 0))))  # in the file's order
     groups = {name: list(group.members) for name, group in spec.groups.items()}
     record = str(spec.record[0]) if spec.record is not None and spec.record[0] else None
-    return Graph(ordered, links, file, spec.description, max_latency_ms, groups, record, spec)
+    return Graph(ordered, links, file, spec.description, max_latency_ms, groups, record, spec, idle)
+
+
+def idle_nodes(nodes: dict[str, Node], links: list[Link], used_inputs: dict[str, set[str]], order: list[str],
+               skip: set[str] = frozenset()) -> dict[str, str]:
+    """The nodes that can get no frames, name to why, in topological ``order``: those with
+    an always-present input pad linked nowhere (or none of their request inputs linked),
+    and those fed by one of them. ``skip`` names nodes whose links failed to parse."""
+    idle: dict[str, str] = {}
+    for name in order:
+        node = nodes[name]
+        unlinked = [pad for pad in node.inputs if not pad.endswith("_%u") and pad not in used_inputs[name]]
+        if name in skip:
+            continue
+        if unlinked:
+            idle[name] = f"input pad '{unlinked[0]}' is not linked"
+        elif node.inputs and not used_inputs[name]:
+            idle[name] = "none of its input pads is linked"
+        elif before := next((lk.src for lk in links if lk.dst == name and lk.src in idle), None):
+            idle[name] = idle[before]
+    return idle
 
 
 def _reason(exc: Exception) -> str:

@@ -15,7 +15,9 @@
   A request pad is named by number (``src_3``) or ``src_%u`` for the next free one.
 - ``! CAPS !`` puts a caps filter on the link (:mod:`streamreen._capsfilter`).
 - ``( ... )`` groups nodes; a link into a group goes to its first node with a free input,
-  a link out of it from its first node with a free output. ``( name=g ... )`` names it;
+  a link out of it from its first node with a free output. A group that opens with ``!``
+  links from what stands before it (``a ( ! b )``), one that ends with ``!`` to what
+  follows it (``( a ! ) b``). ``( name=g ... )`` names it;
   ``bin.( ... )`` and ``pipeline.( ... )``, gst-launch's bin types, are groups too.
 - Several chains may follow one another; a reference must be linked to or from something.
 
@@ -66,14 +68,17 @@ class _Group:
     name: str | None
     members: list[tuple[str, int]]
     token: Token
+    trailing: _Link | None = None  # '( a ! )': a link out of the group to what follows it
 
 
 class _Level:
     """What one level of a line (the line, or a group's inside) has read so far."""
 
-    def __init__(self, parser: _Parser, group: _Group | None):
+    def __init__(self, parser: _Parser, group: _Group | None, outer: _Level | None = None):
         self.parser = parser
         self.group = group
+        self.outer = outer  # the level the group stands in
+        self.started = False  # a token of this level has been read
         self.prev: _End | None = None  # what a '!' would link from
         self.pending: _Link | None = None  # a link waiting for its destination
         self.sink_pads: Token | None = None  # '.pad' after '!', waiting for its node
@@ -104,15 +109,26 @@ class _Level:
         self.prev = end
 
     def link(self, tok: Token) -> None:
-        """``!`` or ``:``: a link from the item before, or the end of ``! caps !``."""
+        """``!`` or ``:``: a link from the item before, or the end of ``! caps !``. A group
+        that opens with ``!`` links from the item before the group: ``a ( ! b )``."""
         self.current = None
+        before = self.prev if self.prev is not None or self.started else self._before_group()
+        self.started = True
         if self.pending is not None and self.pending.awaiting_link:
             self.pending.awaiting_link = None
-        elif self.pending is not None or self.prev is None:
+        elif self.pending is not None or before is None:
             self.parser.problem(tok, f"'{tok.text}' must stand between two nodes")
         else:
-            self.prev.used = self.prev.linked_out = True
-            self.pending = _Link(self.prev, self.prev.pads, token=tok)
+            before.used = before.linked_out = True
+            self.pending = _Link(before, before.pads, token=tok)
+
+    def _before_group(self) -> _End | None:
+        """What stands right before this level's group, free to link from, through groups
+        that open one another (``a ( ( ! b ) )``); None when nothing does."""
+        outer = self.outer
+        if outer is None or outer.pending is not None:
+            return None
+        return outer.prev if outer.prev is not None or outer.started else outer._before_group()
 
     def caps(self, tok: Token) -> None:
         """A caps filter, which must stand between two links."""
@@ -154,9 +170,10 @@ class _Level:
             self.parser.problem(self.sink_pads, "a pad reference must be followed by a node")
         elif pending is not None and pending.awaiting_link:
             self.parser.problem(pending.awaiting_link, "a caps filter must be followed by '!' and a node")
+        elif pending is not None and pending.token is not None and self.group is not None:
+            self.group.trailing = pending  # '( a ! ) b': the link goes on to what follows the group
         elif pending is not None and pending.token is not None:
-            where = "the group ends" if self.group is not None else "the launch line ends"
-            self.parser.problem(pending.token, f"{where} with '{pending.token.text}'; a node must follow it")
+            self.parser.problem(pending.token, f"the launch line ends with '{pending.token.text}'; a node must follow it")
         self.finish()
 
 
@@ -176,12 +193,14 @@ class _Parser:
                                      token=token.text if token else None, hint=hint))
 
     # -- one level: the whole line, or the inside of a group --------------------------
-    def sequence(self, members: list[tuple[str, int]], group: _Group | None) -> None:
+    def sequence(self, members: list[tuple[str, int]], group: _Group | None, outer: _Level | None = None) -> None:
         """Parse tokens up to the ``)`` that closes ``group`` (or the end of the line)."""
-        level = _Level(self, group)
+        level = _Level(self, group, outer)
         while self.pos < len(self.tokens):
             tok = self.tokens[self.pos]
             self.pos += 1
+            if tok.kind not in "!:(":  # '(' counts once its group is read: '( ( ! b ) )'
+                level.started = True
             if tok.kind == ")":
                 if group is not None:
                     break
@@ -205,10 +224,13 @@ class _Parser:
                     inner = _Group(None, [], tok)
                     self.groups.append(inner)
                     members.append(("group", index))
-                    self.sequence(inner.members, inner)
+                    self.sequence(inner.members, inner, level)
                     if not inner.members:
                         self.problem(tok, "the group is empty")
                     level.arrive(_End("group", index, tok))
+                    level.started = True
+                    if inner.trailing is not None:
+                        level.pending = inner.trailing
                 else:  # a node type
                     node = NodeSpec(f"{tok.text}{self.counts[tok.text]}", tok.text, column=tok.column)
                     self.counts[tok.text] += 1

@@ -186,6 +186,8 @@ class Pipeline:
     def _wire(self) -> dict[str, _Runtime]:
         runtimes: dict[str, _Runtime] = {}
         for name, node in self.graph.nodes.items():
+            if name in self.graph.idle:
+                continue
             limits = {}
             for link in self.graph.inputs_of(name):
                 upstream = self.graph.nodes[link.src]
@@ -203,7 +205,8 @@ class Pipeline:
             node.shared = self.shared
             node._figures = self.figures
         for link in self.graph.links:
-            runtimes[link.src].outputs.append((runtimes[link.dst], link.dst_pad))
+            if link.dst in runtimes:
+                runtimes[link.src].outputs.append((runtimes[link.dst], link.dst_pad))
         return runtimes
 
     def _poster(self, name: str):
@@ -281,10 +284,17 @@ class Pipeline:
         self.bus.post(Message("latency", f"declared lookahead {self.declared_latency_ms:.0f} ms", None,
                               {"declared_ms": self.declared_latency_ms, "parts": self.latency_parts,
                                "max_latency_ms": self.max_latency_ms}))
+        for name, why, after in self.graph.idle_chains():  # accepted, as gst-launch accepts them, but said
+            also = f", nor do the {len(after)} after it ({', '.join(after)})" if len(after) > 1 else \
+                f", nor does '{after[0]}' after it" if after else ""
+            self.bus.post(Message("warning", f"{why}: this node gets no frames and does not run{also}", name))
         for rt in self._runtimes.values():
-            if rt.node.outputs and not rt.outputs:  # accepted, as gst-launch accepts it, but said
-                self.bus.post(Message("warning", f"output pad '{next(iter(rt.node.outputs))}' is not linked: its frames go "
-                                      "nowhere (end the chain with a sink such as 'nullsink')", rt.node.name))
+            if rt.node.outputs and not rt.outputs:
+                idle = [link.dst for link in self.graph.outputs_of(rt.node.name)]
+                pad = next(iter(rt.node.outputs))
+                text = f"output pad '{pad}' feeds only nodes that do not run ({', '.join(idle)}): its frames go nowhere" \
+                    if idle else f"output pad '{pad}' is not linked: its frames go nowhere (end the chain with a sink such as 'nullsink')"
+                self.bus.post(Message("warning", text, rt.node.name))
         if self._record:
             self._recorder = Recorder(self._record, self.graph, self.max_latency_ms)
         try:

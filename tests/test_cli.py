@@ -60,6 +60,11 @@ def test_launch_pieces_keep_a_value_with_spaces(tmp_path):
     assert probe(out)["video"] == 3
 
 
+def test_a_whole_line_in_one_argument_is_read_as_written():
+    r = run_cli("launch", 'pipeline.(name="john" testsrc count=3 ( bin. ( ! queue ! identity !( queue ! nullsink )) ))')
+    assert r.returncode == 0, r.stderr  # not taken for one property 'pipeline.(name' whose value holds spaces
+
+
 def test_launch_pieces_keep_a_caps_filter_with_parentheses():
     r = run_cli("launch", "testsrc", "count=3", "!", "video/x-raw,format=(string)RGB", "!", "nullsink")  # as a shell passes them
     assert r.returncode == 0, r.stderr

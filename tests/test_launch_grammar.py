@@ -88,6 +88,25 @@ def test_request_pads_by_number_and_next_free():
     assert runs(line) == {"nullsink0": 4, "nullsink1": 4, "nullsink2": 4}
 
 
+@pytest.mark.parametrize("line, idle, sinks", [
+    ("identity name = id2", {"id2"}, {}),
+    ("tee name=t t.src_12 ! queue ! nullsink t.src_3 ! queue ! nullsink", {"t", "queue0", "queue1", "nullsink0", "nullsink1"}, {}),
+    ("sidebyside", {"sidebyside0"}, {}),
+    (f"{SRC} ! tee name=t ! nullsink  identity ! queue ! nullsink", {"identity0", "queue0", "nullsink1"}, {"nullsink0": 4}),
+    (f"{SRC} ! sidebyside name=s ! nullsink  identity ! s.sink_1", {"identity0", "s", "nullsink0"}, {}),
+])
+def test_nodes_with_an_input_linked_nowhere_are_accepted_and_do_not_run(line, idle, sinks):
+    graph = launch_pipeline(line)
+    assert set(graph.idle) == idle
+    pipeline = Pipeline(graph)
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append(m.node), kinds=["warning"])
+    report = pipeline.run()  # ends: nothing waits for frames that cannot come
+    assert {n.name: n.frames_in for n in report.nodes if not graph.nodes[n.name].outputs} == sinks
+    first = {name for name in idle if not any(lk.src in idle for lk in graph.inputs_of(name))}
+    assert first <= set(warnings), warnings  # one warning where each idle chain begins
+
+
 def test_request_numbers_named_by_one_link_are_not_handed_to_another():
     line = f"{SRC} ! tee name=t t. ! q0.  t.src_0 ! q1.  queue name=q0 ! nullsink  queue name=q1 ! nullsink"
     assert ("t", "src_0", "q1", "sink") in links(line) and ("t", "src_1", "q0", "sink") in links(line)
@@ -186,12 +205,25 @@ def test_groups_link_in_and_out(line, expected):
     assert all(count == 4 for count in runs(line).values())
 
 
+@pytest.mark.parametrize("line, expected", [
+    (f"( {SRC} ! ) identity ! nullsink", [("identity0", "src", "nullsink0", "sink"), ("testsrc0", "src", "identity0", "sink")]),
+    (f"{SRC} ( ! identity ) ! nullsink", [("identity0", "src", "nullsink0", "sink"), ("testsrc0", "src", "identity0", "sink")]),
+    (f"{SRC} ( ( ! identity ! ) ) nullsink", [("identity0", "src", "nullsink0", "sink"), ("testsrc0", "src", "identity0", "sink")]),
+    (f"( {SRC} ! video/x-raw ! ) nullsink", [("testsrc0", "src", "nullsink0", "sink")]),
+])
+def test_a_link_at_a_groups_edge_goes_on_to_the_node_beside_the_group(line, expected):
+    assert links(line) == expected
+    assert all(count == 4 for count in runs(line).values())
+
+
 def test_bin_types_bin_and_pipeline_are_groups():
     line = f'pipeline.(name="john" {SRC} ! ( bin. (  queue ! identity !( queue ! nullsink )) ))'
     assert links(line) == [("identity0", "src", "queue1", "sink"), ("queue0", "src", "identity0", "sink"),
                            ("queue1", "src", "nullsink0", "sink"), ("testsrc0", "src", "queue0", "sink")]
     assert launch_pipeline(line).groups["john"] == ["testsrc0", "group0"]
     assert runs(line) == {"nullsink0": 4}
+    line = f'pipeline.(name="john" {SRC} ( bin. ( ! queue ! identity !( queue ! nullsink )) ))'  # gst's own test line
+    assert ("testsrc0", "src", "queue0", "sink") in links(line) and runs(line) == {"nullsink0": 4}
 
 
 @pytest.mark.parametrize("line, message", [
@@ -199,7 +231,6 @@ def test_bin_types_bin_and_pipeline_are_groups():
     (f"{SRC} ! coffeebin.( identity ) ! nullsink", "column 38, 'coffeebin.(': unknown bin type 'coffeebin'"),
     ("bin.( )", "column 1, 'bin.(': the group is empty"),
     ("bin.( no_such_node )", "column 7, 'no_such_node': node 'no_such_node0': unknown node type 'no_such_node'"),
-    (f'pipeline.(name="john" {SRC} ( bin. ( ! queue ! identity !( queue ! nullsink )) ))', "'!' must stand between two nodes"),
 ])
 def test_bad_bins_are_refused(line, message):
     assert any(message in p for p in refused(line)), refused(line)
@@ -211,7 +242,9 @@ def test_groups_are_kept_for_drawing():
 
 
 @pytest.mark.parametrize("line, message", [
-    (f"( {SRC} ! ) identity ! nullsink", "column 38, '!': the group ends with '!'"),
+    (f"( {SRC} ! )", "column 38, '!': the launch line ends with '!'"),
+    ("( ! identity ) ! nullsink", "column 3, '!': '!' must stand between two nodes"),
+    (f"{SRC} ! ( ! identity ) ! nullsink", "column 40, '!': '!' must stand between two nodes"),
     ("(", "column 1, '(': '(' is never closed"),
     (")", "column 1, ')': ')' without a '(' before it"),
     (")  (", "column 4, '(': '(' is never closed"),
@@ -303,7 +336,6 @@ def test_problems_found_when_the_line_loads_name_their_token_and_column_too():
     ]
     assert refused("testsrc ! video/x-raw, height=99 ! tee name=t t.out ! nullsink") == [
         "<launch>: column 53, '!': node 't': has no output pad 'out' (it has src_%u: name one by number, like src_0)",
-        "<launch>: column 55, 'nullsink': node 'nullsink0': input pad 'sink' is not linked",
     ]
     assert refused("testsrc ! video/x-raw, height=99 ! nullsink") == [
         "<launch>: column 9, '!': node 'nullsink0': cannot link 'testsrc0' to pad 'sink': "

@@ -112,17 +112,38 @@ def test_a_node_fed_by_a_failing_source_still_says_what_is_wrong_with_it(tmp_pat
                      f"{path}:3: node 'src': input file not found: /no/such.mp4"]
 
 
-def test_unlinked_pads(tmp_path):
-    found = problems(tmp_path, """\
+def test_a_node_whose_input_is_linked_nowhere_is_left_out_of_the_run_with_a_warning(tmp_path):
+    path = write(tmp_path, """\
     nodes:
-      src: {type: testsrc}
+      src: {type: testsrc, count: 3}
       mid: {type: identity}
+      after: {type: nullsink}
       sink: {type: nullsink}
     links:
       - src -> sink
+      - mid -> after
     """)
-    assert any("node 'mid': input pad 'sink' is not linked" in p for p in found)
-    assert not any("output pad" in p for p in found)  # a dangling output is only warned about, as it runs
+    graph = load_pipeline(path)
+    assert graph.idle == {"mid": "input pad 'sink' is not linked", "after": "input pad 'sink' is not linked"}
+    assert graph.nodes["mid"].out_caps is None  # not configured: nothing says what it would get
+    pipeline = Pipeline(graph)
+    warnings = []
+    pipeline.bus.subscribe(lambda m: warnings.append((m.node, m.text)), kinds=["warning"])
+    report = pipeline.run()
+    assert warnings == [("mid", "input pad 'sink' is not linked: this node gets no frames and does not run, "
+                                "nor does 'after' after it")]
+    assert {n.name: n.frames_in for n in report.nodes} == {"src": 0, "sink": 3}  # the rest runs
+
+
+def test_an_idle_node_is_still_checked(tmp_path):
+    found = problems(tmp_path, """\
+    nodes:
+      mid: {type: identity}
+      sink: {type: encoder, location: /no/such/folder/out.mp4}
+    links:
+      - mid -> sink
+    """)
+    assert found == [f"{tmp_path / 'p.yaml'}:3: node 'sink': output folder does not exist: /no/such/folder"], found
 
 
 def test_an_output_linked_nowhere_runs_with_a_warning_naming_it():

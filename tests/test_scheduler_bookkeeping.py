@@ -315,6 +315,9 @@ def test_a_stalled_stop_names_the_stuck_nodes_in_its_warning_data():
         report = pipeline.run()
     finally:
         release.set()
+        for thread in threading.enumerate():  # the run left the stuck node's thread behind, by design
+            if thread.name.startswith("streamreen:"):
+                thread.join(5.0)
     assert report.interrupted and report.error is None
     assert [(w.node, w.data) for w in warnings][:1] == [(None, {"nodes": ["stuck0"]})]  # the one at work, not the sink waiting on it
 
