@@ -25,6 +25,7 @@ over all decided ones; every survivor's diff is written to ``WORKDIR/PACKAGE/sur
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import shutil
@@ -42,7 +43,7 @@ PACKAGES: dict[str, tuple[list[str], list[str]]] = {
     "core-scheduler": (["src/streamreen/_scheduler.py", "src/streamreen/_bus.py", "src/streamreen/_stats.py"],
                        ["tests/test_scheduler.py", "tests/test_scheduler_bookkeeping.py"]),
     "core-props": (["src/streamreen/_props.py"], ["tests/test_props.py", "tests/test_pipeline_files.py"]),
-    "core-yaml": (["src/streamreen/_yaml_loader.py"], ["tests/test_pipeline_files.py"]),
+    "core-yaml": (["src/streamreen/_yaml_loader.py"], ["tests/test_yaml_loader.py", "tests/test_pipeline_files.py", "tests/test_bad_inputs.py"]),
     "core-rest": (["src/streamreen/*.py"], ["tests/test_cli.py", "tests/test_contract.py", "tests/test_files.py",
                                             "tests/test_pipelines.py", "tests/test_registry.py"]),
     "face-track": ([FACE + "track/flow.py", FACE + "track/correction.py", FACE + "track/tracking.py"],
@@ -195,6 +196,9 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
         print(f"unknown package(s) {', '.join(unknown)}; expected {', '.join(PACKAGES)}", file=sys.stderr)
+        return 2
+    if not args.report_only and importlib.util.find_spec("mutmut") is None:
+        print("mutmut is not installed: pip install 'mutmut==3.*'", file=sys.stderr)
         return 2
     for package in args.packages or list(PACKAGES):
         folder = args.workdir / package

@@ -177,6 +177,9 @@ def _read_params(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
             r.problem(f"parameter name '{name}' must be a plain identifier", line)
             continue
+        if not isinstance(value_node, yaml.MappingNode):
+            r.mapping(value_node, f"parameter '{name}'")  # says so, once
+            continue
         fields = dict((k, (v, ln)) for k, v, ln in r.mapping(value_node, f"parameter '{name}'"))
         for key, (_, ln) in fields.items():
             if key not in _PARAM_KEYS:
@@ -196,6 +199,9 @@ def _read_nodes(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
     for name, value_node, line in items:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_-]*", name):
             r.problem(f"node name '{name}' must start with a letter and hold only letters, digits, _ and -", line)
+            continue
+        if not isinstance(value_node, yaml.MappingNode):
+            r.mapping(value_node, f"node '{name}'")  # says so, once
             continue
         props: dict[str, tuple[Any, int | None]] = {}
         type_name = None
@@ -256,6 +262,9 @@ def _read_links(r: _Reader, node: yaml.Node, spec: PipelineSpec) -> None:
         line = _line(item)
         if isinstance(item, yaml.ScalarNode):
             _chain(r, str(r.value(item)), line, spec)
+            continue
+        if not isinstance(item, yaml.MappingNode):
+            r.mapping(item, "a link")  # says so, once
             continue
         fields = {k: (r.value(v), ln) for k, v, ln in r.mapping(item, "a link")}
         for key, (_, ln) in fields.items():

@@ -1,12 +1,14 @@
-import re
 import dataclasses
+import math
+import re
 from dataclasses import dataclass
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
 from streamreen import prop
-from streamreen._props import build_props, coerce, prop_infos
+from streamreen._props import NoProps, PropInfo, build_props, coerce, prop_infos
 
 
 @dataclass(kw_only=True)
@@ -95,10 +97,73 @@ def test_build_props_fills_defaults():
 
 
 def test_file_properties_are_read_or_write():
-    with pytest.raises(ValueError, match="file must be 'read' or 'write'"):
+    with pytest.raises(ValueError, match="^file must be 'read' or 'write', found 'append'$"):
         prop("", doc="x", file="append")
 
 
 def test_mutable_defaults_are_refused():
-    with pytest.raises(TypeError, match="mutable"):
+    with pytest.raises(TypeError, match="^mutable defaults are not allowed for properties$"):
         prop([], doc="x")
+
+
+def test_prop_declares_everything_that_inspect_shows():
+    @dataclass(kw_only=True)
+    class Declared:  # declared here, so that prop() runs under the test
+        size: int = prop(4, min=2, max=8, doc="a size")
+        mode: str = prop("a", choices=["a", "b"], doc="a mode")
+        out: str = prop("", file="write", doc="an output")
+        src: str = prop("", file="read", doc="an input")
+        wait: float = prop(math.inf, finite=False, doc="inf waits for ever")
+        gain: float = prop(1.0, doc="a gain")
+        need: str = prop(doc="required")
+
+    assert prop_infos(Declared) == [
+        PropInfo("size", int, 4, False, "a size", 2, 8, None, None, True),
+        PropInfo("mode", str, "a", False, "a mode", None, None, ("a", "b"), None, True),
+        PropInfo("out", str, "", False, "an output", None, None, None, "write", True),
+        PropInfo("src", str, "", False, "an input", None, None, None, "read", True),
+        PropInfo("wait", float, math.inf, False, "inf waits for ever", None, None, None, None, False),
+        PropInfo("gain", float, 1.0, False, "a gain", None, None, None, None, True),
+        PropInfo("need", str, None, True, "required", None, None, None, None, True),
+    ]
+    assert Declared(need="x").size == 4
+    assert build_props(Declared, {"need": ("x", 1), "wait": ("inf", 2)}, node="n")[0].wait == math.inf
+    _, problems = build_props(Declared, {"need": ("x", 1), "gain": ("nan", 2)}, node="n")
+    assert [p.message for p in problems] == ["expected a finite number, found nan"]
+
+
+def test_the_bounds_themselves_are_accepted():
+    assert coerce(INFOS["count"], 1) == 1 and coerce(INFOS["count"], 10) == 10
+    assert coerce(INFOS["ratio"], 0) == 0.0
+
+
+@pytest.mark.parametrize("written", ["none", "None", "null", "NULL", ""])
+def test_an_optional_property_reads_none_null_and_nothing_as_none(written):
+    assert coerce(INFOS["maybe"], written) is None
+
+
+def test_other_types_are_built_from_the_value():
+    info = dataclasses.replace(INFOS["path"], type=Path)
+    assert coerce(info, "a/b") == Path("a/b")
+
+
+def test_a_choice_close_to_an_allowed_one_is_suggested_and_a_far_one_is_not():
+    info = dataclasses.replace(INFOS["name"], choices=("poisson", "multiband"))
+    with pytest.raises(ValueError) as near:
+        coerce(info, "poison")
+    assert str(near.value) == "expected one of poisson, multiband, found 'poison'; did you mean 'poisson'?"
+    with pytest.raises(ValueError) as far:
+        coerce(info, "zzz")
+    assert str(far.value) == "expected one of poisson, multiband, found 'zzz'"
+
+
+def test_build_props_names_every_unknown_property_and_what_the_node_has():
+    _, problems = build_props(P, {"colour": ("red", 1), "size": (3, 2), "path": ("p", 3)}, node="n", file="f.yaml")
+    assert [(p.prop, p.message, p.file, p.line) for p in problems] == [
+        ("colour", "unknown property (this node has: count, ratio, name, flag, rate, maybe, path)", "f.yaml", 1),
+        ("size", "unknown property (this node has: count, ratio, name, flag, rate, maybe, path)", "f.yaml", 2),
+    ]
+    _, problems = build_props(NoProps, {"x": (1, 1)}, node="n")
+    assert problems[0].message == "unknown property (this node has: none)"
+    _, problems = build_props(P, {}, node="n", file="f.yaml")
+    assert [(p.prop, p.message, p.file, p.line) for p in problems] == [("path", "required property is missing: required", "f.yaml", None)]

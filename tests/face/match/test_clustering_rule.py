@@ -4,7 +4,7 @@ distance matrices whose blocks are far from uniform (so the linkage decides the 
 import numpy as np
 import pytest
 
-from streamreen_face.match.clustering import Distances, temporal_clusters
+from streamreen_face.match.clustering import Distances, WindowClusterer, temporal_clusters
 
 
 def documented_rule(d: np.ndarray, stop: str) -> list[tuple[int, int]]:
@@ -63,3 +63,58 @@ def test_the_lazy_distances_of_a_long_sequence_follow_the_same_rule():
     for v in x:
         lazy.append(np.array([v]))
     assert temporal_clusters(lazy) == documented_rule(np.abs(x[:, None] - x[None, :]), "exhausted")
+
+
+@pytest.mark.parametrize("stop", ["exhausted", "first-failure"])
+def test_short_sequences_follow_the_rule_at_both_ends(stop):
+    # few frames: most merges are at the first or the last pair, where one neighbour's
+    # linkage must be updated and the other does not exist
+    checked = 0
+    for seed in range(60):
+        x = expression_features(100 + seed, 3 + seed % 8)
+        d = np.abs(x[:, None] - x[None, :])
+        assert temporal_clusters(d, stop) == documented_rule(d, stop), seed
+        checked += len(documented_rule(d, stop)) < len(d)
+    assert checked > 30
+
+
+def test_one_frame_is_one_cluster_and_none_is_none():
+    assert temporal_clusters(np.zeros((1, 1))) == [(0, 0)]
+    assert temporal_clusters(np.zeros((0, 0))) == []
+
+
+def test_an_unknown_stop_rule_is_refused():
+    with pytest.raises(ValueError, match="^stop must be one of exhausted, first-failure, found 'never'$"):
+        temporal_clusters(np.zeros((2, 2)), "never")
+
+
+def pushed(x: np.ndarray, window: int, stop: str = "exhausted") -> tuple[list[list[tuple[int, int]]], list[tuple[int, int]]]:
+    """What each push of ``x`` committed, and what the flush committed."""
+    clusterer = WindowClusterer(window, distance, stop)
+    return [clusterer.push(np.array([v])) for v in x], clusterer.flush()
+
+
+def test_a_window_of_one_commits_every_frame_as_it_comes():
+    commits, rest = pushed(np.array([0.0, 0.0, 5.0]), 1)
+    assert commits == [[(0, 0)], [(1, 1)], [(2, 2)]] and rest == []
+    with pytest.raises(ValueError, match="^window must be at least 1, found 0$"):
+        WindowClusterer(0, distance)
+
+
+@pytest.mark.parametrize("stop", ["exhausted", "first-failure"])
+def test_the_window_clusterer_passes_its_stop_rule_on(stop):
+    x = expression_features(3, 30)
+    d = np.abs(x[:, None] - x[None, :])
+    commits, rest = pushed(x, 30, stop)
+    assert commits[:-1] == [[]] * 29  # nothing is committed before the window is full
+    assert commits[-1] + rest == temporal_clusters(d, stop) == documented_rule(d, stop)
+    assert rest == [temporal_clusters(d, stop)[-1]]  # the last cluster may still grow: the flush commits it
+
+
+def test_a_full_window_commits_all_but_its_last_cluster_and_one_cluster_filling_it_whole():
+    commits, rest = pushed(np.array([0.0, 0.1, 0.0, 9.0, 9.1, 9.0, 9.1]), 4)
+    assert commits[3] == [(0, 2)]  # clusters (0, 2) and (3, 3): the last may grow
+    flat = [c for batch in commits for c in batch] + rest
+    assert flat[0] == (0, 2) and flat[-1][1] == 6 and all(b[0] == a[1] + 1 for a, b in zip(flat, flat[1:]))
+    commits, rest = pushed(np.array([0.0, 3.0, 1.0, 7.0, 2.0]), 2)  # two single frames always merge
+    assert commits == [[], [(0, 1)], [], [(2, 3)], []] and rest == [(4, 4)]  # one cluster fills the window
