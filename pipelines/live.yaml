@@ -16,7 +16,7 @@ max_latency: "${max_latency}"
 record: "${record}"
 params:
   kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
-  regions: {default: split, help: "one source frame per cluster for the whole face, or split: one for the eyes and brows, one for the mouth (not in the paper; docs/matching.md)"}
+  regions: {default: whole, help: "one source frame per cluster for the whole face (live default: split costs a second selection and warp, which 2 cores cannot afford at 30 fps; docs/live.md), or split: one for the eyes and brows, one for the mouth (not in the paper; docs/matching.md)"}
   gaze: {default: 0.5, help: "weight of the iris-position distance in the eyes' selection (not in the paper; 0 = none)"}
   mouth: {default: user, help: "user: the selected source frame's mouth interior; actor: the actor's own teeth and tongue inside the user's lips (not in the paper)"}
   dissolve: {default: 5, help: "frames over which a change of selection is spread at least (1 = the paper's interpolation)"}
@@ -25,10 +25,10 @@ params:
   width: {default: 640, help: "camera width requested"}
   height: {default: 480, help: "camera height requested"}
   max_latency: {default: 500ms, help: "latency budget from capture to output"}
-  window: {default: 10, help: "clustering lookahead window in frames"}
+  window: {default: 6, help: "clustering lookahead window in frames (200 ms at 30 fps; docs/live.md)"}
   detect_scale: {default: 1.0, help: "image scale for face detection, at most; a face needs about 80 px at that scale, or costs a second, full-size try"}
   detect_width: {default: 640, help: "frames wider than this are scaled down to it for face detection (1280x720: half size); 0 = no limit"}
-  wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
+  wait: {default: 2, help: "frames the warper waits for the next cluster's selection"}
   port: {default: 5000, help: UDP port on 127.0.0.1 for viewing}
   output: {default: live.mp4, help: the recording}
   report: {default: "", help: "also write the clusters and selections as JSON here"}
@@ -36,7 +36,7 @@ params:
   watermark: {default: false, help: "draw a small visible 'reenacted' mark on the output, for sharing"}
   person: {default: largest, help: "whose face to reenact: largest, central, or a picture (.jpg, .png) of the person: only they are reenacted, across cuts"}
   min_confidence: {default: 0.3, help: "tracker: below this fit confidence the face detector is asked again (the face is given up only when it finds none)"}
-  seam: {default: skin, help: "warper: the replaced region: skin (every feature of both faces, bounded in skin) or paper (the user's feature hull within the actor's; docs/transfer.md)"}
+  seam: {default: paper, help: "warper: the replaced region: paper (the user's feature hull within the actor's; the live default, as skin costs about 45 ms a frame more than 2 cores have at 30 fps; docs/live.md) or skin (every feature of both faces, bounded in skin; docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
 nodes:

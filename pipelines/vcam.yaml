@@ -18,13 +18,14 @@ params:
   vcam: {default: "", help: "the virtual camera: /dev/videoN of a v4l2loopback device, 'OBS Virtual Camera' elsewhere; empty: the first one found"}
   preview_port: {default: 8080, help: "port of the preview page on 127.0.0.1"}
   max_latency: {default: 500ms, help: "latency budget from capture to output"}
-  window: {default: 10, help: "clustering lookahead window in frames"}
+  regions: {default: whole, help: "one source frame per cluster for the whole face (live default: split costs a second selection and warp, which 2 cores cannot afford at 30 fps; docs/live.md), or split: one for the eyes and brows, one for the mouth (not in the paper; docs/matching.md)"}
+  window: {default: 6, help: "clustering lookahead window in frames (200 ms at 30 fps; docs/live.md)"}
   detect_width: {default: 640, help: "frames wider than this are scaled down to it for face detection (1280x720: half size); 0 = no limit"}
-  wait: {default: 4, help: "frames the warper waits for the next cluster's selection"}
+  wait: {default: 2, help: "frames the warper waits for the next cluster's selection"}
   output: {default: vcam.mp4, help: the recording}
   record: {default: "", help: "a new folder to record the run into (the frames that arrived, every drop), for streamreen replay"}
   watermark: {default: false, help: "draw a small visible 'reenacted' mark on the output, for sharing"}
-  seam: {default: skin, help: "warper: the replaced region: skin (every feature of both faces, bounded in skin) or paper (the user's feature hull within the actor's; docs/transfer.md)"}
+  seam: {default: paper, help: "warper: the replaced region: paper (the user's feature hull within the actor's; the live default, as skin costs about 45 ms a frame more than 2 cores have at 30 fps; docs/live.md) or skin (every feature of both faces, bounded in skin; docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
 nodes:
@@ -32,7 +33,7 @@ nodes:
   track: {type: tracker, mode: causal, detect_width: "${detect_width}"}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
-  match: {type: matcher, db: "${db}", kappa: "${kappa}"}
+  match: {type: matcher, db: "${db}", kappa: "${kappa}", regions: "${regions}"}
   warp: {type: warper, db: "${db}", wait: "${wait}", seam: "${seam}"}
   split: {type: tee}
   actor: {type: identity}

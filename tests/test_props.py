@@ -167,3 +167,13 @@ def test_build_props_names_every_unknown_property_and_what_the_node_has():
     assert problems[0].message == "unknown property (this node has: none)"
     _, problems = build_props(P, {}, node="n", file="f.yaml")
     assert [(p.prop, p.message, p.file, p.line) for p in problems] == [("path", "required property is missing: required", "f.yaml", None)]
+
+
+def test_a_plain_dataclass_field_reads_as_a_property_without_doc_or_bounds():
+    @dataclass
+    class Plain:
+        gain: float = 2.0
+
+    assert prop_infos(Plain) == [PropInfo("gain", float, 2.0, False, "", None, None, None, None, True)]
+    _, problems = build_props(Plain, {"gain": ("inf", 1)}, node="n")
+    assert [p.message for p in problems] == ["expected a finite number, found inf"]

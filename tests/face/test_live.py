@@ -25,7 +25,7 @@ def test_budget_that_cannot_fit_is_refused_naming_each_node(clip_and_db, tmp_pat
     r = run_cli("run", str(LIVE_FILE), f"db={db}", f"input={video}", f"output={tmp_path}/o.mp4", "max_latency=200ms")
     assert r.returncode == 2
     assert "does not fit the latency budget of 200 ms" in r.stderr
-    assert "cluster 333 ms" in r.stderr and "warp 167 ms" in r.stderr
+    assert "cluster 200 ms" in r.stderr and "warp 100 ms" in r.stderr
 
 
 def test_bad_max_latency_setting(clip_and_db, tmp_path):
@@ -40,7 +40,7 @@ def test_file_played_live_end_to_end(clip_and_db, tmp_path):
     graph = load_pipeline(LIVE_FILE, {"db": str(db), "input": str(video), "output": str(out), "max_latency": "1500ms"})
     assert graph.max_latency_ms == 1500 and graph.live
     report = Pipeline(graph, max_latency_ms=graph.max_latency_ms).run()
-    assert report.declared_latency_ms == pytest.approx(500.0)
+    assert report.declared_latency_ms == pytest.approx(300.0)
     assert probe(out)["video"] == 30 - report.dropped
     assert report.latency_ms()[2] < 1500 + 200
 

@@ -15,6 +15,9 @@ import numpy as np
 
 from streamreen import at_least
 
+from ..match.nodes import REGION_MODES
+from ..transfer.face import SEAMS
+
 EXIT_OK, EXIT_USAGE = 0, 2
 
 
@@ -26,7 +29,10 @@ def setup(subparsers) -> None:
     p.add_argument("--source", help="the user's source video (default: a built-in 10 s performance)")
     p.add_argument("--target", help="the target video (default: a built-in 512x512 performance)")
     p.add_argument("--live-seconds", type=at_least(1.0), default=60.0, help="length of the live run (the target looped, 640x480 at 30 fps)")
-    p.add_argument("--window", type=at_least(1, int), default=10, help="clustering window of the live run")
+    p.add_argument("--window", type=at_least(1, int), default=6, help="clustering window of the live run (live.yaml's)")
+    p.add_argument("--wait", type=at_least(1, int), default=2, help="frames the live run's warper waits for the next cluster's selection (live.yaml's)")
+    p.add_argument("--seam", choices=SEAMS, default="paper", help="the live run's warper seam (live.yaml's)")
+    p.add_argument("--regions", choices=REGION_MODES, default="whole", help="the live run's matcher regions (live.yaml's)")
     p.add_argument("--max-latency", type=at_least(1.0), default=600.0, help="live latency budget in ms")
     p.add_argument("--skip-live", action="store_true", help="file mode only")
     p.add_argument("--skip-single", action="store_true", help="no single-threaded run")
@@ -111,12 +117,12 @@ def bench(args: argparse.Namespace) -> int:
             clip = _live_clip(target, folder)
             loops = max(1, int(np.ceil(args.live_seconds * 30 / frames)))
             live = (f"decoder location={q(str(clip))} live=true loop={loops} max_frames={int(args.live_seconds * 30)} ! tracker mode=causal "
-                    f"! features db={q(str(db))} ! clusterer window={args.window} ! matcher db={q(str(db))} "
-                    f"! warper db={q(str(db))} wait=4 ! blender ! encoder synthetic=true location={q(str(folder / 'live-out.mp4'))}")
+                    f"! features db={q(str(db))} ! clusterer window={args.window} ! matcher db={q(str(db))} regions={args.regions} "
+                    f"! warper db={q(str(db))} wait={args.wait} seam={args.seam} ! blender ! encoder synthetic=true location={q(str(folder / 'live-out.mp4'))}")
             report, _ = _run(live, max_latency_ms=args.max_latency)
             p50, p95, mx = report.latency_ms()
             total = report.nodes[0].frames_out
-            print(f"live mode, 640x480 at 30 fps, {total} frames ({total / 30:.0f} s), window {args.window}, budget {args.max_latency:.0f} ms:")
+            print(f"live mode, 640x480 at 30 fps, {total} frames ({total / 30:.0f} s), window {args.window}, wait {args.wait}, seam {args.seam}, regions {args.regions}, budget {args.max_latency:.0f} ms:")
             print(f"  latency p50 {p50:.0f} ms, p95 {p95:.0f} ms, max {mx:.0f} ms; dropped {report.dropped} "
                   f"({100 * report.dropped / max(total, 1):.2f}%); declared lookahead {report.declared_latency_ms:.0f} ms")
             print(report.table())

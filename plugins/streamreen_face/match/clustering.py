@@ -159,6 +159,12 @@ class WindowClusterer:
     commits the rest. With ``window`` at least the sequence length, the result is exactly
     :func:`temporal_clusters` of the whole sequence.
 
+    The window is counted in the frames' positions in their stream when :meth:`push` is
+    given them: it is full when the held frames span ``window`` positions, however many
+    of those frames were dropped on the way (a live source that the pipeline cannot keep
+    up with), so that a frame never waits longer than ``window`` frame times. Pushed one
+    after the other from 0, positions count the frames.
+
     ``distance(a, b)`` gives the (N, M) distances between descriptor rows; they are
     computed only where the clustering reads them (:class:`Distances`).
     """
@@ -170,22 +176,30 @@ class WindowClusterer:
         self.stop = stop
         self._start = 0
         self._distances = Distances(distance)
+        self._positions: list[int] = []
 
     def _take(self, clusters: list[tuple[int, int]]) -> list[tuple[int, int]]:
         end = clusters[-1][1] + 1
         committed = [(self._start + s, self._start + e) for s, e in clusters]
         self._distances.drop(end)
+        del self._positions[:end]
         self._start += end
         return committed
 
-    def push(self, feature: np.ndarray) -> list[tuple[int, int]]:
-        """Add the next frame's (D,) descriptor; return newly committed (start, end) clusters
-        in absolute frame numbers (0 = the first frame pushed)."""
+    def _full(self) -> bool:
+        return bool(self._positions) and self._positions[-1] - self._positions[0] + 1 >= self.window
+
+    def push(self, feature: np.ndarray, position: int | None = None) -> list[tuple[int, int]]:
+        """Add the next frame's (D,) descriptor, at ``position`` in its stream (default: the
+        one after the last); return newly committed (start, end) clusters numbered by
+        push (0 = the first frame pushed)."""
         self._distances.append(feature)
-        if len(self._distances) < self.window:
-            return []
-        clusters = temporal_clusters(self._distances, self.stop)
-        return self._take(clusters[:-1] or clusters)
+        self._positions.append(position if position is not None else (self._positions[-1] + 1 if self._positions else 0))
+        committed: list[tuple[int, int]] = []
+        while self._full():  # a cluster left after the cut may still fill the window, where frames were skipped
+            clusters = temporal_clusters(self._distances, self.stop)
+            committed += self._take(clusters[:-1] or clusters)
+        return committed
 
     def flush(self) -> list[tuple[int, int]]:
         """Cluster and commit every frame still held."""

@@ -69,8 +69,9 @@ class Clusterer(Node):
     Adds ``cluster`` (id), ``cluster_start``, ``cluster_end`` and ``cluster_center`` (frame
     indices) to frames with a face. Frames of a cluster leave together once it is
     committed; a frame without a face ends the clusters before it and passes with
-    ``cluster=None``. With ``window=W`` no frame waits more than W frames; offline, no more
-    than ``held_mb`` of pictures wait.
+    ``cluster=None``. With ``window=W`` no frame waits more than W frame times (the window
+    spans W frame numbers, so a live source's dropped frames shorten it, not lengthen the
+    wait); offline, no more than ``held_mb`` of pictures wait.
     """
 
     type_name = "clusterer"
@@ -127,7 +128,7 @@ class Clusterer(Node):
             self._frame_bytes = frame.image.nbytes
             self._window = self._new_window()
         self._held.append(frame)
-        return self._release(self._window.push(frame.meta["lbp"]))
+        return self._release(self._window.push(frame.meta["lbp"], frame.index))
 
     def flush(self) -> list[Frame]:
         return self._release(self._window.flush())

@@ -50,7 +50,7 @@ def _face_box(actor: np.ndarray, user: np.ndarray, image_shape: tuple[int, int],
 def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   sources: list[tuple[np.ndarray, np.ndarray, float]], reference: Reference,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
-                  mouth_actor: bool = False) -> tuple[np.ndarray, dict[str, Any]] | None:
+                  mouth_actor: bool = False, seam_iod: float = 0.0) -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -63,7 +63,10 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     skin); ``"paper"`` the user's feature mask at rest carried by the warp and intersected
     with the actor's (paper 6.2). ``mouth_actor``: the actor's mouth interior is to be laid
     over the composite inside the reenacted inner lips (transfer ``interior``, see
-    :func:`.mouth.lay_interior`). Returns (reenacted landmarks (68, 2) float32, transfer)
+    :func:`.mouth.lay_interior`). ``seam_iod`` > 0: the skin seam, skin likelihoods and
+    shading weights are found on the box scaled so that the actor's eyes are at most that
+    many pixels apart, then scaled back (their cost falls with the square of the scale).
+    Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
     ``mouth_actor``, ``interior`` (alpha (same size) float32, the actor's picture warped onto
@@ -110,14 +113,36 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     else:
         origin = np.array([x0, y0], np.float32)
         crop, user, actor_box = image[y0:y1, x0:x1], reenacted - origin, actor - origin
-        (user_skin, user_chroma), (actor_skin, actor_chroma) = (skin_likelihoods(texture, user, (3.0, 0.0)),
-                                                                skin_likelihoods(crop, actor_box, (3.0, 0.0)))
-        skin = (user_skin, actor_skin)
-        mask = replaced_region(crop, texture, inside, actor_box, user, skin=skin) > 0
-        shade = (shading_weights(texture, user, user_chroma) * inside, shading_weights(crop, actor_box, actor_chroma))
+        iod = float(inter_ocular(actor))
+        mask, skin, shade = _skin_seam(crop, texture, inside, actor_box, user, min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0)
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
-                    "shade": shade, "scale": float(inter_ocular(actor))}
+                    "shade": shade, "scale": iod}
     if mouth_actor:
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
         transfer["interior"] = (alpha, np.clip(warped(actor, image) + 0.5, 0, 255).astype(np.uint8))
     return reenacted, transfer
+
+
+def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor: np.ndarray, user: np.ndarray,
+               scale: float) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The skin seam's region (h, w) bool, the skin likelihoods (user's, actor's) and the
+    shading weights (user's, actor's), (h, w) float32 each, over the box: the actor's
+    ``crop`` and the warped user's ``texture`` (h, w, 3) uint8, ``inside`` (h, w) bool where
+    the warp reached, and the (68, 2) ``actor`` and ``user`` landmarks in box coordinates;
+    found on the box scaled by ``scale`` (at most 1) and scaled back."""
+    h, w = crop.shape[:2]
+    size = (max(8, round(w * scale)), max(8, round(h * scale)))
+    if scale < 1 and (size[0] < w or size[1] < h):
+        fx, fy = size[0] / w, size[1] / h
+        to_small = lambda pts: ((pts + 0.5) * np.float32([fx, fy]) - 0.5).astype(np.float32)  # noqa: E731
+        small = lambda im: cv2.resize(im, size, interpolation=cv2.INTER_AREA)  # noqa: E731
+        mask, skin, shade = _skin_seam(small(crop), small(texture), small(inside.astype(np.uint8)) > 0,
+                                       to_small(actor), to_small(user), 1.0)
+        big = lambda x: cv2.resize(x.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)  # noqa: E731
+        return (big(mask) > 0.5) & inside, (big(skin[0]), big(skin[1])), (big(shade[0]) * inside, big(shade[1]))
+    (user_skin, user_chroma), (actor_skin, actor_chroma) = (skin_likelihoods(texture, user, (3.0, 0.0)),
+                                                            skin_likelihoods(crop, actor, (3.0, 0.0)))
+    skin = (user_skin, actor_skin)
+    mask = replaced_region(crop, texture, inside, actor, user, skin=skin) > 0
+    shade = (shading_weights(texture, user, user_chroma) * inside, shading_weights(crop, actor, actor_chroma))
+    return mask, skin, shade

@@ -29,6 +29,7 @@ class WarperProps(DbProps):
     alpha_cur: float = prop(0.8, min=0, max=1, doc="weight of frame t (paper: 0.8)")
     alpha_next: float = prop(0.1, min=0, max=1, doc="weight of frame t+1 (paper: 0.1)")
     seam: str = prop("skin", choices=SEAMS, doc="the replaced region: every feature of both faces bounded in skin (skin), or the user's feature hull at rest within the actor's (paper)")
+    seam_iod: float = prop(0.0, min=0, doc="seam=skin: find the seam on the face scaled so its eyes are at most this many px apart, then scale it back (cheaper: the cost falls with the square of the scale); 0: at full size")
     wait: int = prop(30, min=1, doc="frames a frame may wait for the next cluster centre's selection; then the previous one serves alone")
     dissolve: int = prop(5, min=1, doc="frames over which a change of selection is spread at least: the paper's in-between interpolation averaged over that many frames (1: the paper's)")
     mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
@@ -144,7 +145,7 @@ class Warper(DatabaseNode):
         if any(eyes != mouth for (eyes, mouth), _ in chosen):
             mouth_sources = [(self.db.landmarks[mouth], self._image(mouth), b) for (_, mouth), b in chosen]
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
-                             mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor")
+                             mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod)
         if done is None:
             return frame
         reenacted, transfer = done

@@ -109,6 +109,9 @@ def test_the_window_clusterer_passes_its_stop_rule_on(stop):
     assert commits[:-1] == [[]] * 29  # nothing is committed before the window is full
     assert commits[-1] + rest == temporal_clusters(d, stop) == documented_rule(d, stop)
     assert rest == [temporal_clusters(d, stop)[-1]]  # the last cluster may still grow: the flush commits it
+    commits, rest = pushed(x, 50, stop)  # the window never fills: the flush clusters everything
+    assert commits == [[]] * 30 and rest == temporal_clusters(d, stop)
+    assert temporal_clusters(d, "exhausted") != temporal_clusters(d, "first-failure")  # so the rule shows
 
 
 def test_a_full_window_commits_all_but_its_last_cluster_and_one_cluster_filling_it_whole():
@@ -118,3 +121,22 @@ def test_a_full_window_commits_all_but_its_last_cluster_and_one_cluster_filling_
     assert flat[0] == (0, 2) and flat[-1][1] == 6 and all(b[0] == a[1] + 1 for a, b in zip(flat, flat[1:]))
     commits, rest = pushed(np.array([0.0, 3.0, 1.0, 7.0, 2.0]), 2)  # two single frames always merge
     assert commits == [[], [(0, 1)], [], [(2, 3)], []] and rest == [(4, 4)]  # one cluster fills the window
+
+
+def test_the_window_spans_frame_positions_so_skipped_frames_do_not_lengthen_the_wait():
+    x = expression_features(5, 40)
+    positions = list(range(0, 120, 3))  # every third frame arrives
+    clusterer = WindowClusterer(6, distance)
+    waits = {}  # push number: positions it waited
+    for k, position in enumerate(positions):
+        for start, end in clusterer.push(np.array([x[k]]), position):
+            waits.update({i: position - positions[i] for i in range(start, end + 1)})
+    for start, end in clusterer.flush():
+        waits.update({i: None for i in range(start, end + 1)})
+    assert sorted(waits) == list(range(40))  # every frame committed once
+    # at most window - 1 positions, as with every frame there, and up to the next frame that arrives (2 more here)
+    assert max(w for w in waits.values() if w is not None) <= 5 + 2
+    counted = WindowClusterer(6, distance)  # counted in pushes, the same frames would wait up to 15 positions
+    assert [counted.push(np.array([v])) for v in x[:5]] == [[]] * 5
+    fresh = WindowClusterer(6, distance)
+    assert fresh.push(np.array([x[0]]), 200) == [] and fresh.push(np.array([x[1]]), 206) != []  # 200 .. 206 spans the window

@@ -50,7 +50,30 @@ def test_defaults_are_the_papers_tau_and_no_expression_term():
     app, v_target, positions, expression = scene(2)
     motion = motion_distance(v_target, positions - positions[0])
     total = normalized(app.mean(0)) + 0.8 * normalized(motion)
-    assert select_frame(app, v_target, positions, 0, expression=expression).source == int(np.argmin(total))
+    chosen = select_frame(app, v_target, positions, 0, expression=expression, gaze=expression)
+    assert chosen.source == int(np.argmin(total)) and chosen.total == pytest.approx(total.min())  # no gaze term either
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_gaze_term_is_weighed_like_the_others_and_off_at_zero(seed):
+    app, v_target, positions, expression = scene(seed)
+    gaze = np.random.default_rng(seed + 10).uniform(0, 2, len(expression))
+    for weight in (0.0, 0.6, 2.5):
+        motion = motion_distance(v_target, positions - positions[1])
+        total = normalized(app.mean(0)) + 0.8 * normalized(motion) + weight * normalized(gaze)
+        chosen = select_frame(app, v_target, positions, 1, gaze=gaze, gaze_weight=weight)
+        assert chosen.source == int(np.argmin(total)) and chosen.total == pytest.approx(total.min())
+        assert chosen.gaze == pytest.approx(gaze[chosen.source])
+    assert select_frame(app, v_target, positions, 1).gaze is None
+
+
+def test_a_gaze_term_can_decide_the_choice():
+    app = np.array([[0.0, 0.5, 1.0]])  # appearance alone picks 0
+    gaze = np.array([1.0, 0.0, 0.5])  # the gaze picks 1
+    positions = np.zeros((3, 68, 2))
+    assert select_frame(app, None, positions, None, gaze=gaze, gaze_weight=0.6).source == 1  # totals 0.6, 0.5, 1.25
+    assert select_frame(app, None, positions, None, gaze=gaze, gaze_weight=0.4).source == 0  # totals 0.4, 0.5, 1.2
+    assert select_frame(app, None, positions, None, gaze=gaze).source == 0  # off by default
 
 
 def test_equal_candidates_normalize_to_zero():

@@ -231,3 +231,22 @@ def test_the_seam_stays_inside_what_was_warped(scene):
         seam = transfer["seam"] > 0
         assert seam.sum() > 1000
         assert not (seam & (cv2.erode(textured, np.ones((3, 3), np.uint8)) == 0)).any()
+
+
+def test_the_skin_seam_found_at_half_size_is_the_full_size_one(scene):
+    """``seam_iod`` finds the skin seam on the box scaled down, then scales it back: the
+    region, the skin likelihoods and the composite stay close to the full-size ones, and a
+    ``seam_iod`` above the face's own eye distance changes nothing."""
+    iod = float(np.linalg.norm(scene.actor[36:42].mean(0) - scene.actor[42:48].mean(0)))
+    sources = [(scene.user, scene.user_image, 1.0)]
+    _, full = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "skin")
+    _, half = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "skin", seam_iod=iod / 2)
+    _, same = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "skin", seam_iod=iod * 1.5)
+    a, b = full["seam"] > 0, half["seam"] > 0
+    to_edge = np.where(a, cv2.distanceTransform(a.astype(np.uint8), cv2.DIST_L2, 3),
+                       cv2.distanceTransform((~a).astype(np.uint8), cv2.DIST_L2, 3))
+    assert a.sum() > 2000 and to_edge[a ^ b].max() <= 3.0  # within 1.5 px of the half-size box, scaled back (2.9 measured)
+    assert all(np.abs(x - y).mean() < 0.03 for x, y in zip(full["skin"], half["skin"]))
+    assert all(np.array_equal(x, y) for x, y in zip(full["skin"], same["skin"])) and np.array_equal(full["seam"], same["seam"])
+    shown = [composite(scene.actor_image, t, FEATHER).astype(int) for t in (full, half)]
+    assert np.abs(shown[0] - shown[1]).mean() < 1.0
