@@ -74,14 +74,16 @@ def stage(repo: Path, folder: Path, package: str) -> None:
         target = folder / "src" / name
         shutil.rmtree(target, ignore_errors=True)
         shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.rmtree(folder / "tests", ignore_errors=True)
-    shutil.copytree(repo / "tests", folder / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("tests", "pipelines"):  # the tests read the pipeline files too
+        shutil.rmtree(folder / name, ignore_errors=True)
+        shutil.copytree(repo / name, folder / name, ignore=shutil.ignore_patterns("__pycache__"))
     selected = [t for t in tests if (folder / t).exists()]
     pytest_options = (repo / "pyproject.toml").read_text().split("[tool.pytest.ini_options]", 1)[1]
     config = [
         "[tool.mutmut]",
         'source_paths = ["src"]',
         f"only_mutate = {json.dumps(modules)}",
+        'also_copy = ["pipelines"]',
         f"pytest_add_cli_args_test_selection = {json.dumps(selected)}",
         'pytest_add_cli_args = ["-m", "not footage", "-p", "no:cacheprovider", "-q"]',
         "",
