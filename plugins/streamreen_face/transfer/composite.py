@@ -36,11 +36,10 @@ def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float) -> np.n
     """(h, w, C) float32: ``values`` (h, w, C) low-passed with a Gaussian of ``sigma`` px
     over the pixels that ``weights`` (h, w) float32 in [0, 1] trust (normalized convolution);
     where they trust almost nothing nearby, a Gaussian four times wider fills in."""
-    blur = gaussian_blur
     w = weights.astype(np.float32)
-    near, wide = blur(w, sigma), blur(w, 4 * sigma)
-    num_near = blur(values * w[..., None], sigma)
-    num_wide = blur(values * w[..., None], 4 * sigma)
+    near, wide = gaussian_blur(w, sigma), gaussian_blur(w, 4 * sigma)
+    num_near = gaussian_blur(values * w[..., None], sigma)
+    num_wide = gaussian_blur(values * w[..., None], 4 * sigma)
     trust = np.clip(near / 0.2, 0, 1)[..., None]
     return trust * num_near / np.maximum(near, 1e-6)[..., None] + (1 - trust) * num_wide / np.maximum(wide, 1e-6)[..., None]
 
