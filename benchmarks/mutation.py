@@ -164,7 +164,10 @@ import sys
 from mutmut.mutation.diff_apply import find_mutant, get_diff_for_mutant
 for name in sys.argv[1:]:
     print(f"# {name}")
-    print(get_diff_for_mutant(name, path=find_mutant(name).path))
+    try:
+        print(get_diff_for_mutant(name, path=find_mutant(name).path))
+    except Exception as exc:  # one mutant mutmut cannot show must not hide the rest
+        print(f"(no diff: {type(exc).__name__}: {exc})")
 """
 
 

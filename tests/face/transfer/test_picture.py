@@ -247,6 +247,8 @@ def test_the_skin_seam_found_at_half_size_is_the_full_size_one(scene):
                        cv2.distanceTransform((~a).astype(np.uint8), cv2.DIST_L2, 3))
     assert a.sum() > 2000 and to_edge[a ^ b].max() <= 3.0  # within 1.5 px of the half-size box, scaled back (2.9 measured)
     assert all(np.abs(x - y).mean() < 0.03 for x, y in zip(full["skin"], half["skin"]))
+    assert all(np.abs(x - y).mean() < 0.05 for x, y in zip(full["shade"], half["shade"]))  # the user's, then the actor's (0.032, 0.038)
+    assert np.abs(full["shade"][0] - full["shade"][1]).mean() > 0.08  # so a swap would show (0.107)
     assert all(np.array_equal(x, y) for x, y in zip(full["skin"], same["skin"])) and np.array_equal(full["seam"], same["seam"])
     shown = [composite(scene.actor_image, t, FEATHER).astype(int) for t in (full, half)]
     assert np.abs(shown[0] - shown[1]).mean() < 1.0
