@@ -52,7 +52,7 @@ PACKAGES: dict[str, tuple[list[str], list[str]]] = {
     "face-match": ([FACE + "match/clustering.py", FACE + "match/selection.py", FACE + "match/distance.py"],
                    ["tests/face/match/test_matching.py", "tests/face/match/test_clustering_rule.py",
                     "tests/face/match/test_selection_terms.py"]),
-    "face-srcdb": ([FACE + "srcdb/features.py", FACE + "srcdb/lbp.py"], ["tests/face/srcdb/test_database.py"]),
+    "face-srcdb": ([FACE + "srcdb/features.py", FACE + "srcdb/lbp.py"], ["tests/face/srcdb/test_database.py", "tests/face/match/test_matching.py"]),
     "face-transfer": ([FACE + f"transfer/{m}.py" for m in ("colorspace", "composite", "face", "masks", "poisson", "shape_transfer", "warp")],
                       ["tests/face/transfer"]),
     "face-shared": ([FACE + "layout.py", FACE + "align.py"], ["tests/face/track/test_tracker.py", "tests/face/transfer",

@@ -167,3 +167,37 @@ def test_load_yaml_says_what_is_wrong_with_the_file(tmp_path):
     good = tmp_path / "good.yaml"
     good.write_bytes("description: caf\u00e9 \u2014 cr\u00e8me\nnodes:\n  a: {type: testsrc}\n".encode("utf-8"))
     assert load_yaml(good).description == "caf\u00e9 \u2014 cr\u00e8me" and load_yaml(good).file == str(good)
+
+
+def test_a_bad_entry_does_not_stop_the_reading_of_those_after_it():
+    text = ("params:\n  w: 5\n  1x: {help: h}\n  Out: {help: the output}\n"
+            "nodes:\n  a: testsrc\n  1b: {type: x}\n  c: {count: 2}\n  D-e: {type: testsrc, count: 3}\n  f: {type: nullsink}\n"
+            "links:\n  - [a, b]\n  - {from: D-e}\n  - {from: D-e, to: f, size: 1}\n")
+    spec = parse_yaml(text, "p.yaml")
+    assert [str(p) for p in spec.problems] == [
+        "p.yaml:2: parameter 'w' must be a mapping, found 5",
+        "p.yaml:3: parameter name '1x' must be a plain identifier",
+        "p.yaml:6: node 'a' must be a mapping, found 'testsrc'",
+        "p.yaml:7: node name '1b' must start with a letter and hold only letters, digits, _ and -",
+        "p.yaml:8: node 'c': has no 'type'",
+        "p.yaml:12: a link must be a mapping, found a list",
+        "p.yaml:13: a link needs 'from' and 'to'",
+    ]
+    assert list(spec.params) == ["Out"]  # read after the bad ones
+    assert [n.name for n in spec.nodes] == ["D-e", "f"]
+    assert [(lk.src, lk.dst, lk.size) for lk in spec.links] == [("D-e", "f", 1)]  # size 1 is allowed
+
+
+def test_substitution_goes_on_past_typed_values_and_incomplete_nodes():
+    text = ("params:\n  n: {help: how many}\n  out: {help: o, default: o.mp4}\n"
+            "nodes:\n  a: {type: testsrc, count: \"${n}\", width: 64}\n  b: {type: identity, sleep: 2}\n"
+            "  c: {type: encoder, location: \"${nope}\"}\n  d: {type: encoder, location: \"x-${out}\"}\n"
+            "links: [a -> b -> c]\n")
+    spec = substitute(parse_yaml(text, "p.yaml"), {})
+    assert [str(p) for p in spec.problems] == [
+        "p.yaml:2: missing required parameter 'n': how many; pass n=VALUE",
+        "p.yaml:7: node 'c', property 'location': refers to unknown parameter '${nope}'",
+    ]
+    assert spec.incomplete == {"a", "c"}
+    assert spec.nodes[0].props["width"] == (64, 5) and spec.nodes[1].props == {"sleep": (2, 6)}  # numbers pass untouched
+    assert spec.nodes[3].props["location"] == ("x-o.mp4", 8)  # after an incomplete node, substitution goes on
