@@ -63,6 +63,18 @@ def portrait_landmarks() -> np.ndarray:
     return _LANDMARKS
 
 
+def portrait_seam(margin: int = 30) -> tuple[np.ndarray, tuple[int, int, int, int], np.ndarray]:
+    """:func:`portrait`, the box (x0, y0, x1, y1) around its paper seam grown by ``margin``
+    px, and that seam (y1 - y0, x1 - x0) uint8 cut to the box."""
+    from streamreen_face.transfer.masks import seam_mask
+
+    image = portrait()
+    seam = seam_mask(portrait_landmarks(), image.shape[:2])
+    ys, xs = np.nonzero(seam)
+    x0, y0, x1, y1 = xs.min() - margin, ys.min() - margin, xs.max() + margin, ys.max() + margin
+    return image, (x0, y0, x1, y1), seam[y0:y1, x0:x1]
+
+
 def expression_images(noise_frames: bool = False):
     """Four synthetic "expressions" of the portrait: the mouth and eye regions painted with a
     different texture each (horizontal stripes; vertical stripes with the eyes painted over;

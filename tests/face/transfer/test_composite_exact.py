@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from streamreen_face.transfer.composite import composite, gaussian_blur
-from streamreen_face.transfer.masks import seam_mask
 
-from ..synthetic import portrait, portrait_landmarks
+from ..synthetic import portrait_seam
 
 
 @pytest.mark.parametrize("sigma", [1.5, 6.0, 25.0])
@@ -23,17 +22,8 @@ def test_the_wide_gaussian_is_opencvs_at_full_size_to_a_hundredth(shape, sigma):
     assert np.abs(gaussian_blur(x, sigma) - exact).max() < 0.01 * float(x.max() - x.min())
 
 
-def scene():
-    image = portrait()
-    pts = portrait_landmarks()
-    seam = seam_mask(pts, image.shape[:2])
-    ys, xs = np.nonzero(seam)
-    x0, y0, x1, y1 = xs.min() - 30, ys.min() - 30, xs.max() + 30, ys.max() + 30
-    return image, (x0, y0, x1, y1), seam[y0:y1, x0:x1]
-
-
 def test_the_defaults_are_the_written_feather_and_the_perceptual_space():
-    image, box, seam = scene()
+    image, box, seam = portrait_seam()
     x0, y0, x1, y1 = box
     other = cv2.GaussianBlur(image, (0, 0), 4)[y0:y1, x0:x1] // 2 + 60  # a different face, so the settings show
     transfer = {"box": box, "image": other, "seam": seam}
@@ -46,7 +36,7 @@ def test_the_defaults_are_the_written_feather_and_the_perceptual_space():
 
 
 def test_in_rgb_a_frame_and_a_brighter_copy_come_back_to_the_level():
-    image, box, seam = scene()
+    image, box, seam = portrait_seam()
     x0, y0, x1, y1 = box
     itself = {"box": box, "image": image[y0:y1, x0:x1].copy(), "seam": seam}
     assert np.array_equal(composite(image, itself, 9.0, "rgb"), image)

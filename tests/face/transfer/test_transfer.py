@@ -12,7 +12,7 @@ from streamreen_face.transfer.shape_transfer import betas, smoothed_target, tran
 from streamreen_face.transfer.composite import composite
 from streamreen_face.transfer.warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
 
-from ..synthetic import portrait, portrait_landmarks
+from ..synthetic import portrait, portrait_landmarks, portrait_seam
 
 
 def test_smoothing_and_betas():
@@ -146,12 +146,8 @@ def test_poisson_reproduces_the_source_up_to_a_constant_when_inside():
 
 
 def test_blending_a_frame_into_itself_returns_it():
-    image = portrait()
-    pts = portrait_landmarks()
-    seam = seam_mask(pts, image.shape[:2])
-    ys, xs = np.nonzero(seam)
-    x0, y0, x1, y1 = xs.min() - 30, ys.min() - 30, xs.max() + 30, ys.max() + 30
-    transfer = {"box": (x0, y0, x1, y1), "image": image[y0:y1, x0:x1].copy(), "seam": seam[y0:y1, x0:x1]}
+    image, (x0, y0, x1, y1), seam = portrait_seam()
+    transfer = {"box": (x0, y0, x1, y1), "image": image[y0:y1, x0:x1].copy(), "seam": seam}
     for space in ("perceptual", "rgb"):
         out = composite(image, transfer, 9.0, space)
         assert np.abs(out.astype(int) - image.astype(int)).max() <= 1
