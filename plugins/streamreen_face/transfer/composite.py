@@ -32,14 +32,17 @@ def gaussian_blur(x: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
-def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float) -> np.ndarray:
+def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float, at: np.ndarray | None = None) -> np.ndarray:
     """(h, w, C) float32: ``values`` (h, w, C) low-passed with a Gaussian of ``sigma`` px
     over the pixels that ``weights`` (h, w) float32 in [0, 1] trust (normalized convolution);
-    where they trust almost nothing nearby, a Gaussian four times wider fills in."""
+    where they trust almost nothing nearby, a Gaussian four times wider fills in. With
+    ``at`` (h, w) bool: only the (N, C) values at its pixels."""
     w = weights.astype(np.float32)
+    weighted = values * w[..., None]
     near, wide = gaussian_blur(w, sigma), gaussian_blur(w, 4 * sigma)
-    num_near = gaussian_blur(values * w[..., None], sigma)
-    num_wide = gaussian_blur(values * w[..., None], 4 * sigma)
+    num_near, num_wide = gaussian_blur(weighted, sigma), gaussian_blur(weighted, 4 * sigma)
+    if at is not None:
+        near, wide, num_near, num_wide = near[at], wide[at], num_near[at], num_wide[at]
     trust = np.clip(near / 0.2, 0, 1)[..., None]
     return trust * num_near / np.maximum(near, 1e-6)[..., None] + (1 - trust) * num_wide / np.maximum(wide, 1e-6)[..., None]
 
@@ -130,9 +133,15 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         guide = guide + smooth_within(fixed, shade_actor, sigma) - smooth_within(guide, shade_user, sigma)
     if blend == "poisson":
         if skin is not None:
+            # the membrane is the actor-minus-user difference on the ring just outside the
+            # seam: in both pictures, what is not skin there (the actor's brow or glasses,
+            # the user's hair) is filled from the skin around it, so that neither enters
+            # the face (inside the seam the guide is left as it is)
             band = seam ^ cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-            fill = (cv2.dilate(band.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & (skin_actor < 0.5)
-            fixed = _skin_filled(fixed, fill, skin_actor * (skin_actor >= 0.5), float(transfer["scale"]))
+            near = cv2.dilate(band.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+            skin_user = boxed(skin[0])
+            fixed = _skin_filled(fixed, near & (skin_actor < 0.5), skin_actor * (skin_actor >= 0.5), float(transfer["scale"]))
+            guide = _skin_filled(guide, near & ~seam & (skin_user < 0.5), skin_user * (skin_user >= 0.5), float(transfer["scale"]))
         solved_f = solve_box(guide, fixed, seam)
         alpha = _feathered(seam, feather, inward=skin is not None)
     else:
@@ -163,5 +172,5 @@ def _skin_filled(fixed: np.ndarray, fill: np.ndarray, skin: np.ndarray, iod: flo
     if not fill.any():
         return fixed
     fixed = fixed.copy()
-    fixed[fill] = smooth_within(fixed, skin, max(0.08 * iod, 1.0))[fill]
+    fixed[fill] = smooth_within(fixed, skin, max(0.08 * iod, 1.0), at=fill)
     return fixed

@@ -164,3 +164,35 @@ def test_a_wide_blur_on_a_scaled_down_picture_matches_the_full_one():
     for sigma in (2.0, 9.0, 40.0, 180.0):
         full = cv2.GaussianBlur(picture, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
         assert np.abs(gaussian_blur(picture, sigma) - full).max() < 1.0, sigma
+
+
+def test_the_users_hair_at_the_seam_does_not_lighten_the_face_beside_it():
+    """A user whose dark hair crosses the side of the seam, at the cheek: the Poisson
+    membrane is the boundary's actor-minus-user difference, so the hair, taken as the
+    user's boundary value, would pour the opposite of its darkness into the cheek beside it
+    as a bright patch (seen on the footage: a white patch over a brow, below the user's
+    hairline). With the user's non-skin at the boundary filled from the skin around it, the
+    cheek beside the hair comes out as it does for the same user without the hair."""
+    actor, points = box_of_face()
+    iod = float(inter_ocular(points))
+    clean = user_picture(actor)
+    seam = replaced_region(actor, clean, np.ones(actor.shape[:2], bool), points, points)
+    row = int(points[30, 1])
+    left = int(np.nonzero(seam[row])[0][0])
+    hair = np.zeros(actor.shape[:2], np.uint8)
+    cv2.ellipse(hair, (left, row), (int(0.12 * iod), int(0.3 * iod)), 0, 0, 360, 1, -1)
+    haired = clean.copy()
+    haired[hair > 0] = DARK
+
+    def composited(user):
+        transfer = {"box": (0, 0, actor.shape[1], actor.shape[0]), "image": user, "seam": seam,
+                    "skin": (skin_likelihood(user, points), skin_likelihood(actor, points)),
+                    "shade": (shading_weights(user, points), shading_weights(actor, points)), "scale": iod}
+        return cv2.cvtColor(composite(actor, transfer, shading=0.0), cv2.COLOR_RGB2GRAY).astype(float)
+
+    beside = np.zeros(actor.shape[:2], bool)
+    beside[row - int(0.2 * iod):row + int(0.2 * iod), left + int(0.15 * iod):left + int(0.4 * iod)] = True
+    beside &= (seam > 0) & (hair == 0)
+    assert beside.sum() > 300
+    change = composited(haired)[beside] - composited(clean)[beside]
+    assert np.abs(change).mean() < 6 and np.percentile(np.abs(change), 95) < 12  # before the fill: 58.9 and 85
