@@ -38,6 +38,18 @@ def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float, at: np.
     where they trust almost nothing nearby, a Gaussian four times wider fills in. With
     ``at`` (h, w) bool: only the (N, C) values at its pixels."""
     w = weights.astype(np.float32)
+    h, wd = w.shape
+    factor = sigma / COARSE_SIGMA
+    small = (max(8, round(wd / factor)), max(8, round(h / factor)))
+    if factor > 2 and small[0] < wd and small[1] < h:
+        # a low-pass has nothing finer than the scale it runs at: all of it on the picture
+        # scaled down to it, and only the result scaled back
+        down = lambda x: cv2.resize(x, small, interpolation=cv2.INTER_AREA)  # noqa: E731
+        w_small = down(w)
+        mean_small = down(values * w[..., None]).reshape(small[1], small[0], -1) / np.maximum(w_small, 1e-6)[..., None]
+        out = smooth_within(mean_small, w_small, sigma * small[0] / wd)
+        out = cv2.resize(out, (wd, h), interpolation=cv2.INTER_LINEAR).reshape(values.shape)
+        return out[at] if at is not None else out
     weighted = values * w[..., None]
     near, wide = gaussian_blur(w, sigma), gaussian_blur(w, 4 * sigma)
     num_near, num_wide = gaussian_blur(weighted, sigma), gaussian_blur(weighted, 4 * sigma)

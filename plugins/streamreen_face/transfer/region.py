@@ -242,10 +242,14 @@ def closed_path(cost: np.ndarray, max_step: int = 1) -> np.ndarray:
     padded = np.full((steps, steps + 2 * max_step), big)
     for a in range(1, angles):
         padded[:, max_step:max_step + steps] = total
-        options = np.stack([padded[:, max_step + o: max_step + o + steps] for o in offsets])  # (offset, s, to): from = to + offset
-        pick = np.argmin(options, 0)
+        # the cheapest of the rows a step may come from (from = to + offset), the first on ties
+        best, pick = padded[:, :steps], np.zeros((steps, steps), np.int64)
+        for k in range(1, len(offsets)):
+            option = padded[:, k:k + steps]
+            better = option < best
+            best, pick = np.where(better, option, best), np.where(better, k, pick)
         back[a] = rows[None, :] + offsets[pick]
-        total = np.take_along_axis(options, pick[None], 0)[0] + cost[a][None, :]
+        total = best + cost[a][None, :]
     near = np.abs(rows[:, None] - rows[None, :]) <= max_step  # (last row, start row): the path closes
     closing = np.where(near, total.T, big)  # closing[j, s]: ending at row j, started at s
     start = int(np.argmin(closing.min(0)))

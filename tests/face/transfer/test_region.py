@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from streamreen_face.layout import LEFT_EYE, RIGHT_EYE, inter_ocular
-from streamreen_face.transfer.composite import composite, gaussian_blur
+from streamreen_face.transfer.composite import composite, gaussian_blur, smooth_within
 from streamreen_face.transfer.region import (closed_path, core_mask, foreign, grown, lifted_brows, outline_mask, shrunk,
                                              replaced_region, shading_weights, skin_likelihood)
 
@@ -196,3 +196,29 @@ def test_the_users_hair_at_the_seam_does_not_lighten_the_face_beside_it():
     assert beside.sum() > 300
     change = composited(haired)[beside] - composited(clean)[beside]
     assert np.abs(change).mean() < 6 and np.percentile(np.abs(change), 95) < 12  # before the fill: 58.9 and 85
+
+
+def full_size_smooth_within(values, weights, sigma):
+    """The normalized convolution of ``smooth_within`` worked out at full size (the reference)."""
+    w = weights.astype(np.float32)
+    near, wide = gaussian_blur(w, sigma), gaussian_blur(w, 4 * sigma)
+    num_near, num_wide = gaussian_blur(values * w[..., None], sigma), gaussian_blur(values * w[..., None], 4 * sigma)
+    trust = np.clip(near / 0.2, 0, 1)[..., None]
+    return trust * num_near / np.maximum(near, 1e-6)[..., None] + (1 - trust) * num_wide / np.maximum(wide, 1e-6)[..., None]
+
+
+@pytest.mark.parametrize("sigma", [4.0, 9.0, 20.0, 50.0])
+def test_a_low_pass_over_the_skin_worked_out_scaled_down_matches_the_full_size_one(sigma):
+    """``smooth_within`` runs a wide low-pass on the picture scaled down to its scale; on
+    the portrait's skin it agrees with the full-size computation to within a hundredth of
+    the picture's range, also where only some pixels are asked for (``at``)."""
+    image, points = box_of_face()
+    values = image.astype(np.float32)
+    weights = shading_weights(image, points)
+    reference = full_size_smooth_within(values, weights, sigma)
+    out = smooth_within(values, weights, sigma)
+    skin = weights > 0.3
+    assert out.shape == values.shape
+    assert np.abs(out - reference)[skin].max() < 0.01 * 255
+    at = skin & (np.arange(image.shape[1])[None, :] % 7 == 0)
+    assert np.array_equal(smooth_within(values, weights, sigma, at=at), out[at])
