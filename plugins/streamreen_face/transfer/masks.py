@@ -49,5 +49,7 @@ def target_mask(points: np.ndarray, shape: tuple[int, int], grow: float = 0.08, 
     hi = np.ceil(points[FEATURES].max(0)).astype(int) + g + pad + 1
     x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
     x1, y1 = max(min(int(hi[0]), w), x0), max(min(int(hi[1]), h), y0)
+    if x1 == x0 or y1 == y0:  # the face is wholly outside the image (OpenCV refuses an empty one)
+        return np.zeros((y1 - y0, x1 - x0), np.uint8), (x0, y0, x1, y1)
     mask = hull_mask(points[FEATURES] - np.array([x0, y0], np.float32), (y1 - y0, x1 - x0))
     return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1, 2 * g + 1))), (x0, y0, x1, y1)

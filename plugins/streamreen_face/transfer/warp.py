@@ -74,7 +74,7 @@ class TriangleRaster:
             self.x1, self.y1 = min(self.x1, clip[2]), min(self.y1, clip[3])
         self.ids = np.full((max(self.y1 - self.y0, 0), max(self.x1 - self.x0, 0)), -1, np.int32)
         corners = np.round((dst - np.array([self.x0, self.y0], np.float32)) * 16).astype(np.int32)
-        for k, tri in enumerate(triangles):
+        for k, tri in enumerate(triangles if self.ids.size else []):  # OpenCV refuses an empty image
             cv2.fillConvexPoly(self.ids, corners[tri], k, cv2.LINE_8, 4)
         self.inside = self.ids >= 0
         if within is not None and self.ids.size:
