@@ -47,15 +47,19 @@ PACKAGES: dict[str, tuple[list[str], list[str]]] = {
     "core-rest": (["src/streamreen/*.py"], ["tests/test_cli.py", "tests/test_contract.py", "tests/test_files.py",
                                             "tests/test_pipelines.py", "tests/test_registry.py"]),
     "face-track": ([FACE + "track/flow.py", FACE + "track/correction.py", FACE + "track/tracking.py"],
-                   ["tests/face/track/test_flow.py", "tests/face/track/test_tracker.py",
-                    "tests/face/track/test_confidence_and_mixing.py"]),
+                   ["tests/face/track/test_flow.py", "tests/face/track/test_flow_crops.py",  # not test_tracker.py:
+                    "tests/face/track/test_confidence_and_mixing.py",  # real detection and fits, 90 s
+                    "tests/face/track/test_tracker_logic.py", "tests/face/track/test_correction_logic.py"]),
     "face-match": ([FACE + "match/clustering.py", FACE + "match/selection.py", FACE + "match/distance.py"],
                    ["tests/face/match/test_matching.py", "tests/face/match/test_clustering_rule.py",
-                    "tests/face/match/test_selection_terms.py"]),
-    "face-srcdb": ([FACE + "srcdb/features.py", FACE + "srcdb/lbp.py"], ["tests/face/srcdb/test_database.py", "tests/face/match/test_matching.py"]),
-    "face-transfer": ([FACE + f"transfer/{m}.py" for m in ("colorspace", "composite", "face", "masks", "poisson", "shape_transfer", "warp")],
-                      ["tests/face/transfer"]),
-    "face-shared": ([FACE + "layout.py", FACE + "align.py"], ["tests/face/track/test_tracker.py", "tests/face/transfer",
+                    "tests/face/match/test_selection_terms.py", "tests/face/match/test_lazy_distances.py",
+                    "tests/face/match/test_documented_types.py"]),
+    "face-srcdb": ([FACE + "srcdb/features.py", FACE + "srcdb/lbp.py"],  # not test_database.py: pipelines, 90 s
+                   ["tests/face/srcdb/test_features.py", "tests/face/match/test_matching.py"]),
+    "face-transfer": ([FACE + f"transfer/{m}.py" for m in ("colorspace", "composite", "face", "masks", "mouth", "multiband",
+                                                           "poisson", "region", "shape_transfer", "warp")],
+                      ["tests/face/transfer"]),  # not nodes.py, view.py: node adapters, not algorithms
+    "face-shared": ([FACE + "layout.py", FACE + "align.py"], ["tests/face/test_layout.py", "tests/face/track/test_tracker_logic.py",
                                                               "tests/face/match/test_matching.py"]),
 }
 """core-rest excludes nothing: files that other packages cover are mutated again there."""
