@@ -17,16 +17,25 @@ from .poisson import blend_box, solve_box
 COARSE_SIGMA = 3.0  # px: wider Gaussians run on a picture scaled down to give them this width
 
 
+def coarse_size(shape: tuple[int, ...], sigma: float) -> tuple[int, int] | None:
+    """The (width, height) at which a low-pass of ``sigma`` px over a picture of ``shape``
+    (h, w[, C]) is COARSE_SIGMA px wide (at least 8 px a side), or None where that would not
+    shrink it by more than half."""
+    factor = sigma / COARSE_SIGMA
+    h, w = shape[:2]
+    size = (max(8, round(w / factor)), max(8, round(h / factor)))
+    return size if factor > 2 and size[0] < w and size[1] < h else None
+
+
 def gaussian_blur(x: np.ndarray, sigma: float) -> np.ndarray:
     """(h, w[, C]) float32 ``x`` blurred by a Gaussian of ``sigma`` px (reflected border).
     A wide one runs on ``x`` scaled down until it is COARSE_SIGMA px wide, then scaled
     back: what it keeps has no detail finer than that scale, and it costs the same at
     any width (a 120 px Gaussian at full size took 20 ms on a 300 px box)."""
-    factor = sigma / COARSE_SIGMA
-    h, w = x.shape[:2]
-    sw, sh = max(8, round(w / factor)), max(8, round(h / factor))
-    if factor <= 2 or sw >= w or sh >= h:
+    size = coarse_size(x.shape, sigma)
+    if size is None:
         return cv2.GaussianBlur(x, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+    (sw, sh), (h, w) = size, x.shape[:2]
     small = cv2.resize(x, (sw, sh), interpolation=cv2.INTER_AREA)
     small = cv2.GaussianBlur(small, (0, 0), sigmaX=sigma * sw / w, sigmaY=sigma * sh / h, borderType=cv2.BORDER_REFLECT)
     return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -39,9 +48,8 @@ def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float, at: np.
     ``at`` (h, w) bool: only the (N, C) values at its pixels."""
     w = weights.astype(np.float32)
     h, wd = w.shape
-    factor = sigma / COARSE_SIGMA
-    small = (max(8, round(wd / factor)), max(8, round(h / factor)))
-    if factor > 2 and small[0] < wd and small[1] < h:
+    small = coarse_size(w.shape, sigma)
+    if small is not None:
         # a low-pass has nothing finer than the scale it runs at: all of it on the picture
         # scaled down to it, and only the result scaled back
         down = lambda x: cv2.resize(x, small, interpolation=cv2.INTER_AREA)  # noqa: E731

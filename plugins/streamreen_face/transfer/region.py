@@ -127,7 +127,7 @@ def skin_likelihoods(image: np.ndarray, points: np.ndarray, lightness: tuple[flo
     pixels = pixels[:: max(1, len(pixels) // SKIN_SAMPLES)]
     median = np.median(pixels, 0)
     spread = np.maximum(1.4826 * np.median(np.abs(pixels - median), 0), (4.0, 2.0, 2.0)).astype(np.float32)
-    # in float32 throughout: twice as fast as float64 on a face box, the same to 1e-6
+    # in float32 throughout: the likelihoods are float32, and float64 work only costs more
     scaled = (lab - median.astype(np.float32)) / spread
     np.square(scaled, out=scaled)
     chroma = scaled[..., 1] + scaled[..., 2]
