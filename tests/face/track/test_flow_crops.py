@@ -162,3 +162,29 @@ def test_flow_fields_default_to_the_fast_preset_on_96_pixels() -> None:
     assert scale == pytest.approx(96 / 200) and np.array_equal(flow, same)
     for preset in ("ultrafast", "medium"):
         assert FlowField(preset).compute(base, moved, box)[0].shape == flow.shape
+
+
+@pytest.mark.parametrize("shape", [(280, 270), (279, 269), (301, 257), (150, 120)])
+def test_a_crop_shrunk_in_two_steps_is_the_one_step_area_average(shape):
+    """A smooth ramp, shrunk to 96 px: the same picture as one area resize, pixel centres in
+    the same place (a shifted centre would show as a constant offset on a ramp)."""
+    from streamreen_face.track.flow import shrink_by
+
+    y, x = np.mgrid[0 : shape[0], 0 : shape[1]].astype(np.float32)
+    ramp = np.clip(40 + 0.5 * x + 0.3 * y, 0, 255).astype(np.uint8)
+    scale = 96 / max(shape)
+    two_steps = shrink_by(ramp, scale).astype(np.float32)
+    one_step = cv2.resize(ramp, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA).astype(np.float32)
+    assert abs(two_steps.shape[0] - one_step.shape[0]) <= 1 and abs(two_steps.shape[1] - one_step.shape[1]) <= 1
+    h, w = min(two_steps.shape[0], one_step.shape[0]) - 1, min(two_steps.shape[1], one_step.shape[1]) - 1
+    assert np.abs(two_steps[1:h, 1:w] - one_step[1:h, 1:w]).max() <= 1.0
+
+
+def test_a_shrunk_crop_averages_away_a_pattern_finer_than_its_pixels():
+    """A 1 px checkerboard shrunk 2.9x is flat grey, as area averaging makes it (sampling
+    without averaging would keep a pattern of black and white)."""
+    from streamreen_face.track.flow import shrink_by
+
+    checker = ((np.indices((290, 290)).sum(0) % 2) * 255).astype(np.uint8)
+    shrunk = shrink_by(checker, 1 / 2.9).astype(np.float32)
+    assert np.abs(shrunk[1:-1, 1:-1] - 127.5).max() <= 12
