@@ -37,6 +37,7 @@ params:
   person: {default: largest, help: "whose face to reenact: largest, central, or a picture (.jpg, .png) of the person: only they are reenacted, across cuts"}
   min_confidence: {default: 0.3, help: "tracker: below this fit confidence the face detector is asked again (the face is given up only when it finds none)"}
   seam: {default: paper, help: "warper: the replaced region: paper (the user's feature hull within the actor's; the live default, as skin costs about 45 ms a frame more than 2 cores have at 30 fps; docs/live.md) or skin (every feature of both faces, bounded in skin; docs/transfer.md)"}
+  glasses: {default: auto, help: "warper, seam=skin: auto keeps the actor's glasses rims on top of the new face where the faces of a track are found to wear them; keep: on every frame; ignore: not looked for (docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
 nodes:
@@ -45,7 +46,7 @@ nodes:
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}", regions: "${regions}", gaze: "${gaze}"}
-  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}"}
+  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}"}
   blend: {type: blender, blend: "${blend}", shading: "${shading}"}
   split: {type: tee}
   view: {type: udpsink, port: "${port}", synthetic: true, watermark: "${watermark}"}

@@ -97,6 +97,9 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     cannot come back in the coarse bands; the result is handed over to that filled actor by
     the same mask and cut to the seam, so nothing outside the seam changes.
 
+    A transfer that carries ``kept`` ((h, w) bool over its box, outside its seam: the
+    actor's glasses rims) has it cut out of the composite, the target showing there.
+
     A transfer that carries ``skin`` ((h, w) float32 skin likelihoods of the warped user and
     of the actor over its box) and ``scale`` (the actor's inter-ocular distance in px) is
     composited with two more steps: the user's coarse shading, a low-pass over the user's
@@ -127,6 +130,12 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
 
     source = boxed(transfer["image"], np.uint8)
     seam = boxed(transfer["seam"] > 0, bool)
+    # occluders the transfer keeps (the actor's glasses rims) are holes in its seam: the solve
+    # and the pyramid run over the whole face, and the holes are cut out at the end, with an
+    # edge of about a pixel, so that neither the membrane nor a feather carries them
+    holes = boxed(transfer["kept"], bool) & ~seam if transfer.get("kept") is not None else None
+    if holes is not None:
+        seam |= holes
     # the transfer's image is known only inside its box: seam pixels on the box's edge would
     # read guidance from outside it, so the target keeps them (at the image's border they
     # lie on the solve's fixed ring anyway)
@@ -177,6 +186,8 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         solved_f = laplacian_blend(user, under, inward_masks(seam, widths), levels)
         alpha = seam.astype(np.float32)
     solved = perceptual_to_rgb8(solved_f) if perceptual else np.clip(solved_f + 0.5, 0, 255).astype(np.uint8)
+    if holes is not None:
+        alpha *= _feathered(~(holes & seam), 1.0, inward=True)
     if weight < 1:
         alpha *= weight
     mixed = cv2.blendLinear(solved, target, alpha, 1 - alpha)

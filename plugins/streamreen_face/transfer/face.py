@@ -13,12 +13,14 @@ import numpy as np
 
 from ..layout import JAW, inter_ocular
 from .masks import target_mask
+from .glasses import WEARS_GLASSES, rim_coverage, rim_evidence, rim_lines, rim_mask, rim_paths
 from .region import lifted_brows, replaced_region, shading_weights, skin_likelihoods
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
 from .warp import TriangleRaster, triangle_affines, warp, with_ring
 
 SEAMS = ("skin", "paper")
+GLASSES = ("auto", "keep", "ignore")
 RING_SCALES = {"skin": 1.6, "paper": 1.25}  # the skin seam may run up the forehead: the warp must reach it
 
 
@@ -50,7 +52,8 @@ def _face_box(actor: np.ndarray, user: np.ndarray, image_shape: tuple[int, int],
 def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   sources: list[tuple[np.ndarray, np.ndarray, float]], reference: Reference,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
-                  mouth_actor: bool = False, seam_iod: float = 0.0) -> tuple[np.ndarray, dict[str, Any]] | None:
+                  mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
+                  rims_before: float | None = None) -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -66,14 +69,22 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     :func:`.mouth.lay_interior`). ``seam_iod`` > 0: the skin seam, skin likelihoods and
     shading weights are found on the box scaled so that the actor's eyes are at most that
     many pixels apart, then scaled back (their cost falls with the square of the scale).
+    ``glasses`` (seam="skin"): ``"auto"`` keeps the actor's glasses rims (:mod:`.glasses`) on
+    top of the new face where the track's running rim evidence, ``rims_before`` on the
+    frames before (None: the first), reaches ``WEARS_GLASSES``; ``"keep"`` keeps whatever
+    rims are found on every frame; ``"ignore"`` looks for none.
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
     ``mouth_actor``, ``interior`` (alpha (same size) float32, the actor's picture warped onto
-    the reenacted shape (same size, 3) uint8); or None where the face leaves nothing to warp.
+    the reenacted shape (same size, 3) uint8), and with the skin seam ``rims`` (the running
+    rim evidence, float, or None) and ``kept`` ((same size) bool: the glasses rims that stay
+    on top, or None); or None where the face leaves nothing to warp.
     """
     if seam not in SEAMS:
         raise ValueError(f"seam must be one of {', '.join(SEAMS)}, found {seam!r}")
+    if glasses not in GLASSES:
+        raise ValueError(f"glasses must be one of {', '.join(GLASSES)}, found {glasses!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
@@ -114,9 +125,11 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         origin = np.array([x0, y0], np.float32)
         crop, user, actor_box = image[y0:y1, x0:x1], reenacted - origin, actor - origin
         iod = float(inter_ocular(actor))
-        mask, skin, shade = _skin_seam(crop, texture, inside, actor_box, user, min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0)
+        rims = (glasses, rims_before)
+        mask, skin, shade, (evidence, kept) = _skin_seam(crop, texture, inside, actor_box, user,
+                                                         min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0, rims)
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
-                    "shade": shade, "scale": iod}
+                    "shade": shade, "scale": iod, "rims": evidence, "kept": kept}
     if mouth_actor:
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
         transfer["interior"] = (alpha, np.clip(warped(actor, image) + 0.5, 0, 255).astype(np.uint8))
@@ -124,25 +137,38 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
 
 
 def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor: np.ndarray, user: np.ndarray,
-               scale: float) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """The skin seam's region (h, w) bool, the skin likelihoods (user's, actor's) and the
-    shading weights (user's, actor's), (h, w) float32 each, over the box: the actor's
-    ``crop`` and the warped user's ``texture`` (h, w, 3) uint8, ``inside`` (h, w) bool where
-    the warp reached, and the (68, 2) ``actor`` and ``user`` landmarks in box coordinates;
-    found on the box scaled by ``scale`` (at most 1) and scaled back."""
+               scale: float, rims: tuple[str, float | None] = ("ignore", None)
+               ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray], tuple[float | None, np.ndarray | None]]:
+    """The skin seam's region (h, w) bool, the skin likelihoods (user's, actor's), the
+    shading weights (user's, actor's), (h, w) float32 each, and (rim evidence, the rims
+    kept (h, w) bool or None) over the box: the actor's ``crop`` and the warped user's ``texture`` (h, w, 3)
+    uint8, ``inside`` (h, w) bool where the warp reached, and the (68, 2) ``actor`` and
+    ``user`` landmarks in box coordinates; ``rims`` the ``glasses`` mode and the evidence
+    before (see :func:`transfer_face`); found on the box scaled by ``scale`` (at most 1)
+    and scaled back."""
     h, w = crop.shape[:2]
     size = (max(8, round(w * scale)), max(8, round(h * scale)))
     if scale < 1 and (size[0] < w or size[1] < h):
         fx, fy = size[0] / w, size[1] / h
         to_small = lambda pts: ((pts + 0.5) * np.float32([fx, fy]) - 0.5).astype(np.float32)  # noqa: E731
         small = lambda im: cv2.resize(im, size, interpolation=cv2.INTER_AREA)  # noqa: E731
-        mask, skin, shade = _skin_seam(small(crop), small(texture), small(inside.astype(np.uint8)) > 0,
-                                       to_small(actor), to_small(user), 1.0)
+        mask, skin, shade, (evidence, kept) = _skin_seam(small(crop), small(texture), small(inside.astype(np.uint8)) > 0,
+                                                         to_small(actor), to_small(user), 1.0, rims)
         big = lambda x: cv2.resize(x.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)  # noqa: E731
-        return (big(mask) > 0.5) & inside, (big(skin[0]), big(skin[1])), (big(shade[0]) * inside, big(shade[1]))
+        return ((big(mask) > 0.5) & inside, (big(skin[0]), big(skin[1])), (big(shade[0]) * inside, big(shade[1])),
+                (evidence, None if kept is None else (big(kept) > 0.5) & ~((big(mask) > 0.5) & inside)))
     (user_skin, user_chroma), (actor_skin, actor_chroma) = (skin_likelihoods(texture, user, (3.0, 0.0)),
                                                             skin_likelihoods(crop, actor, (3.0, 0.0)))
     skin = (user_skin, actor_skin)
     mask = replaced_region(crop, texture, inside, actor, user, skin=skin) > 0
+    mode, before = rims
+    evidence, kept = None, None
+    if mode != "ignore":
+        lines = rim_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_skin, actor)
+        paths = rim_paths(lines, actor)
+        evidence = rim_evidence(rim_coverage(paths), before)
+        if mode == "keep" or evidence >= WEARS_GLASSES:
+            kept = rim_mask(lines, actor, paths) & mask
+            mask &= ~kept
     shade = (shading_weights(texture, user, user_chroma) * inside, shading_weights(crop, actor, actor_chroma))
-    return mask, skin, shade
+    return mask, skin, shade, (evidence, kept)

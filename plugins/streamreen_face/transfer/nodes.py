@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 from functools import lru_cache
 
 import numpy as np
@@ -13,7 +14,7 @@ from streamreen import Caps, Frame, Node, prop
 
 from ..srcdb.nodes import DatabaseNode, DbProps
 from .composite import BLENDS, composite
-from .face import RING_SCALES, SEAMS, Reference, transfer_face
+from .face import GLASSES, RING_SCALES, SEAMS, Reference, transfer_face
 from .masks import seam_mask
 from .mouth import lay_interior
 from .shape_transfer import dissolve_weights, smoothed_target
@@ -33,6 +34,7 @@ class WarperProps(DbProps):
     wait: int = prop(30, min=1, doc="frames a frame may wait for the next cluster centre's selection; then the previous one serves alone")
     dissolve: int = prop(5, min=1, doc="frames over which a change of selection is spread at least: the paper's in-between interpolation averaged over that many frames (1: the paper's)")
     mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
+    glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
 class Warper(DatabaseNode):
@@ -76,6 +78,7 @@ class Warper(DatabaseNode):
         self._held: deque[Frame] = deque()
         self._centres: dict[int, tuple[int, int]] = {}  # cluster centre frame -> database positions of the eyes' and the mouth's selection
         self._image = lru_cache(maxsize=8)(db.image)
+        self._rims: tuple[tuple[Any, Any], float | None] = ((None, None), None)  # (shot, face id), its rim evidence
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
         sel = frame.meta.get("selection")
@@ -144,11 +147,15 @@ class Warper(DatabaseNode):
         mouth_sources = None
         if any(eyes != mouth for (eyes, mouth), _ in chosen):
             mouth_sources = [(self.db.landmarks[mouth], self._image(mouth), b) for (_, mouth), b in chosen]
+        track = (frame.meta.get("shot"), frame.meta.get("face_id"))
+        before = self._rims[1] if self._rims[0] == track else None
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
-                             mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod)
+                             mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
+                             glasses=p.glasses, rims_before=before)
         if done is None:
             return frame
         reenacted, transfer = done
+        self._rims = (track, transfer.get("rims"))
         transfer["sources"] = [int(self.db.indices[eyes]) for (eyes, _), _ in chosen]
         transfer["mouth_sources"] = [int(self.db.indices[mouth]) for (_, mouth), _ in chosen]
         transfer["betas"] = [b for _, b in chosen]

@@ -55,3 +55,35 @@ def test_the_warper_reenacts_with_its_w_nr(scene, w_nr, monkeypatch):
     blended = Blender(BlenderProps())
     blended.start()
     assert (blended.process(out[0], "sink").image != scene.actor_image).any()  # the brow came
+
+
+def test_the_warper_averages_the_rim_evidence_over_a_track_and_starts_again_on_a_new_one(scene, monkeypatch):
+    """glasses=auto: each frame's evidence is the running average of the track's (shot and
+    face id), so a bare face keeps a steady figure; a new shot starts from its own frame."""
+    from streamreen_face.transfer import nodes as transfer_nodes
+    from streamreen_face.transfer.glasses import rim_evidence
+
+    db = OneFrameDatabase(header={"reference_frame": 0, "size": [SIZE, SIZE]}, indices=np.array([0]),
+                          landmarks=scene.user[None], picture=scene.user_image)
+    monkeypatch.setattr(srcdb_nodes, "locate", lambda *args, **kwargs: ("user.srcdb", "key"))
+    monkeypatch.setattr(srcdb_nodes, "load_fresh", lambda *args, **kwargs: db)
+    seen, coverages = [], iter([0.9, 0.1, 0.5, 0.3])  # as if each frame's rims covered these
+    real = transfer_nodes.transfer_face
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["rims_before"])
+        landmarks, transfer = real(*args, **kwargs)
+        transfer["rims"] = rim_evidence(next(coverages), kwargs["rims_before"])
+        return landmarks, transfer
+
+    monkeypatch.setattr(transfer_nodes, "transfer_face", spy)
+    warper = Warper(WarperProps(source="user.mp4"))
+    warper.start()
+    out = []
+    for t, shot in enumerate((0, 0, 0, 1)):
+        frame = Frame(scene.actor_image, t, t, Fraction(1, 30))
+        frame.meta.update(landmarks=scene.actor, source_frame=0, selection={"center": t, "source_frame": 0}, shot=shot, face_id=0)
+        out += warper.process(frame, "sink")
+    out += warper.flush()
+    warper.stop()
+    assert seen == [None, 0.9, pytest.approx(0.82), None]
