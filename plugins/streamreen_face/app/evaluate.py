@@ -25,7 +25,10 @@ show_through       the actor's fine detail surviving in the output: per target f
                    face, the correlation of the output's band-pass detail (difference of
                    Gaussians, sigmas DETAIL_BAND px, of the grey picture) with the target's,
                    inside the actor's brows and eyes (the hull of landmarks 17-26 and 36-47,
-                   grown DETAIL_GROW inter-ocular distances); mean over frames. 1 when the
+                   grown DETAIL_GROW inter-ocular distances), less the actor's glasses rims
+                   where the target's faces are found to wear them (transfer/glasses.py,
+                   the evidence averaged over the frames since the last cut, as the warper
+                   does; the rims are kept on purpose); mean over frames. 1 when the
                    actor's brows, lashes and eyeliner are all still there, about 0 when
                    another face's detail replaced them (docs/results.md)
 face_switches      times that flips between consecutive target frames with a face within a
@@ -62,6 +65,8 @@ from streamreen_io import open_input, upright
 
 from ..layout import expression_measures, inter_ocular, jitter
 from ..track.tracking import TrackingParams, scene_cut, shrink, thumbnail
+from ..transfer.glasses import WEARS_GLASSES, rim_coverage, rim_evidence, rim_lines, rim_mask, rim_paths
+from ..transfer.region import skin_likelihood
 
 CUT_THRESHOLD = TrackingParams().cut_threshold
 
@@ -316,15 +321,37 @@ def detail_correlation(target: np.ndarray, output: np.ndarray, mask: np.ndarray)
     return float(np.dot(a, b)) / norm if norm > 1e-6 else float("nan")
 
 
-def show_through(target: np.ndarray, output: np.ndarray, lm: np.ndarray) -> float:
+def show_through(target: np.ndarray, output: np.ndarray, lm: np.ndarray, rims: np.ndarray | None = None) -> float:
     """:func:`detail_correlation` of two (H, W, 3) uint8 RGB frames in the :func:`detail_zone`
-    of the target's (68, 2) landmarks, computed on the zone's box only."""
+    of the target's (68, 2) landmarks, less ``rims`` ((H, W) bool, the target's glasses
+    rims, grown 2 px) where given, computed on the zone's box only."""
     mask = detail_zone(lm, target.shape[:2])
+    if rims is not None:
+        mask &= cv2.dilate(rims.astype(np.uint8), np.ones((5, 5), np.uint8)) == 0
     x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
     pad = int(3 * DETAIL_BAND[1]) + 1  # the wider Gaussian's reach: the box's edge does not show
     box = (slice(max(0, y - pad), y + h + pad), slice(max(0, x - pad), x + w + pad))
     gray = [cv2.cvtColor(np.ascontiguousarray(im[box]), cv2.COLOR_RGB2GRAY) for im in (target, output)]
     return detail_correlation(gray[0], gray[1], mask[box])
+
+
+def target_rims(image: np.ndarray, lm: np.ndarray, before: float | None) -> tuple[np.ndarray | None, float]:
+    """The glasses rims of one target frame (H, W, 3) uint8 RGB with (68, 2) landmarks, as
+    the warper's ``glasses=auto`` finds them: ((H, W) bool, or None where the running rim
+    evidence, ``before`` on the frames before, stays under the threshold; the evidence).
+    Found on the face's box only."""
+    x0, y0 = np.maximum(np.floor(lm.min(0) - 0.5 * inter_ocular(lm)), 0).astype(int)
+    x1, y1 = np.ceil(lm.max(0) + 2).astype(int)
+    crop = np.ascontiguousarray(image[y0:y1, x0:x1])
+    points = (lm - np.array([x0, y0], np.float32)).astype(np.float32)
+    lines = rim_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), skin_likelihood(crop, points), points)
+    paths = rim_paths(lines, points)
+    evidence = rim_evidence(rim_coverage(paths), before)
+    if evidence < WEARS_GLASSES:
+        return None, evidence
+    rims = np.zeros(image.shape[:2], bool)
+    rims[y0:y1, x0:x1][: crop.shape[0], : crop.shape[1]] = rim_mask(lines, points, paths)
+    return rims, evidence
 
 
 def change(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
@@ -430,6 +457,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     detail: list[float] = []  # per target frame with a face: show-through
     shot, thumb = 0, None
     before = None
+    rim_track: tuple[int, float | None] = (-1, None)  # (shot, its running rim evidence)
     stated = [stated_frames(target), stated_frames(output)]
     total = min(stated) if all(stated) else None
     # the frames to embed, kept on the way when the headers tell how many there will be
@@ -448,7 +476,9 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         thumb = gray_thumb
         if tl is not None:
             replaced.append((change(t_im, o_im, inner_mask(tl, t_im.shape[:2])) > REPLACED, shot))
-            detail.append(show_through(t_im, o_im, tl))
+            rims, evidence = target_rims(t_im, tl, rim_track[1] if rim_track[0] == shot else None)
+            rim_track = (shot, evidence)
+            detail.append(show_through(t_im, o_im, tl, rims))
         errors.append(outside_error(t_im, o_im, tl))
         t_lm.append(tl)
         o_lm.append(ol)

@@ -369,3 +369,30 @@ def test_a_face_that_comes_and_goes_is_seen_switching_and_touched_on_those_frame
     paths = [write_video(tmp_path / f"{name}.mp4", ims, crf=0) for name, ims in (("t", target), ("o", output))]
     figures = evaluate(paths[0], paths[0], paths[1], embed=4)
     assert figures["face_switches"] == 2 and figures["touched_rate"] == pytest.approx(4 / 12)
+
+
+def test_show_through_leaves_out_the_actors_glasses_rims_kept_on_purpose():
+    """An output that keeps the actor's rims (drawn in) and has another face's detail
+    everywhere else shows no actor through once the rims are left out (counted, they move
+    the figure). On the bare face no rims are found."""
+    from ..transfer.test_glasses import with_rims
+    from ..transfer.test_region import box_of_face
+
+    from streamreen_face.app.evaluate import target_rims
+
+    bare, lm = box_of_face()  # the portrait enlarged to the footage's size
+    actor, drawn = with_rims(bare, lm)
+    other = cv2.cvtColor(np.clip(_texture(2, actor.shape[:2]), 0, 255).astype(np.uint8), cv2.COLOR_GRAY2RGB)
+    face = hull(lm, actor.shape[:2], grow=0.3)
+    output = actor.copy()
+    output[face & ~drawn] = other[face & ~drawn]
+    rims, evidence = target_rims(actor, lm, None)
+    assert rims is not None and evidence >= 0.45
+    from streamreen_face.transfer.region import _dark_feature_masks
+
+    (features,) = _dark_feature_masks(lm, actor.shape[:2], (0.08, 0.1, 0.1))  # where rims are not looked for
+    assert rims[drawn & detail_zone(lm, actor.shape[:2]) & (features == 0)].mean() > 0.9
+    assert abs(show_through(actor, output, lm, rims)) < 0.1
+    counted = show_through(actor, output, lm)
+    assert abs(counted - show_through(actor, output, lm, rims)) > 0.05, "left out, the rims change the figure"
+    assert target_rims(bare, lm, None)[0] is None
