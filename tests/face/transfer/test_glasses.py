@@ -45,10 +45,11 @@ def coverage(image: np.ndarray, points: np.ndarray) -> float:
     return rim_coverage(rim_paths(lines, points))
 
 
-def test_rims_ring_both_eyes_and_a_bare_face_does_not_reach_the_threshold():
+@pytest.mark.parametrize("colour", [METAL, (60, 60, 60)], ids=["light metal", "dark grey"])
+def test_rims_ring_both_eyes_and_a_bare_face_does_not_reach_the_threshold(colour):
     """The brows, left out of the lines, hide the directions straight above each eye."""
     image, points = box_of_face()
-    glasses, _ = with_rims(image, points)
+    glasses, _ = with_rims(image, points, colour)
     worn, bare = coverage(glasses, points), coverage(image, points)
     assert worn >= 0.55, f"the drawn rims cover {worn:.2f} of the directions around the eyes"
     assert bare <= WEARS_GLASSES - 0.1, f"the bare face's lines cover {bare:.2f}"
