@@ -41,7 +41,8 @@ FACE = "src/streamreen_face/"
 PACKAGES: dict[str, tuple[list[str], list[str]]] = {
     # name: (modules to mutate, relative to the staging folder; test files or folders)
     "core-scheduler": (["src/streamreen/_scheduler.py", "src/streamreen/_bus.py", "src/streamreen/_stats.py"],
-                       ["tests/test_scheduler.py", "tests/test_scheduler_bookkeeping.py"]),
+                       ["tests/test_scheduler.py", "tests/test_scheduler_bookkeeping.py",
+                        "tests/test_scheduler_figures_and_replay.py", "tests/test_scheduler_lifecycle.py"]),
     "core-props": (["src/streamreen/_props.py"], ["tests/test_props.py", "tests/test_pipeline_files.py"]),
     "core-yaml": (["src/streamreen/_yaml_loader.py"], ["tests/test_yaml_loader.py", "tests/test_pipeline_files.py", "tests/test_bad_inputs.py"]),
     "core-rest": (["src/streamreen/*.py"], ["tests/test_cli.py", "tests/test_contract.py", "tests/test_files.py",

@@ -1,6 +1,7 @@
 """The scheduler's bookkeeping, asserted exactly: drops per node and reason, the bus
 messages of a run, the boundaries of the latency checks, and the test deadline."""
 
+import json
 import threading
 import time
 from dataclasses import dataclass
@@ -8,6 +9,7 @@ from dataclasses import dataclass
 import pytest
 
 from streamreen import Node, NodeError, Pipeline, PipelineError, default_registry, launch_pipeline, prop
+from streamreen._record import Recording, digest
 from streamreen.testing import PipelineTimeout, list_graph, make_frames, run_graph, run_pipeline
 
 QUICK = 10.0  # seconds any pipeline here may take
@@ -402,3 +404,382 @@ def test_single_thread_mode_stops_its_source_on_request():
     pipeline._runtimes["identity0"].node.process = process
     report = pipeline.run()
     assert report.interrupted and [(n.frames_in, n.frames_out) for n in report.nodes] == [(0, 5), (5, 5), (5, 0)]
+
+
+class Keep(Node):
+    """A sink that keeps every frame (a recording's graph is rebuilt from the registry)."""
+
+    type_name = "keep"
+    outputs = {}
+    got: list = []
+
+    def process(self, frame, pad):
+        Keep.got.append(frame)
+
+
+def test_a_recorded_run_writes_its_source_frames_drops_and_sink_digests_and_replays_them(tmp_path):
+    Gate.took_first.clear()
+    Gate.release.clear()
+    Keep.got = []
+    reg = default_registry().copy()
+    for cls in (Gate, Burst, Keep):
+        reg.add(cls)
+    run_pipeline(Pipeline(launch_pipeline("burst ! gate policy=drop-oldest size=2 ! keep", registry=reg), record=str(tmp_path / "rec")),
+                 timeout=QUICK)
+    kept, Keep.got = Keep.got, []
+    assert [f.index for f in kept] == [0, 8, 9]
+    lines = {name: [json.loads(x) for x in (tmp_path / "rec" / name).read_text().splitlines()]
+             for name in ("burst0.jsonl", "decisions.jsonl", "outputs.jsonl")}
+    assert [row["index"] for row in lines["burst0.jsonl"]] == list(range(10))
+    assert (tmp_path / "rec" / "burst0.frames").stat().st_size == 10 * 16 * 8 * 3
+    assert lines["decisions.jsonl"] == [
+        {"node": "gate0", "pad": "sink", "frame": i, "reason": "queue full (drop-oldest)"} for i in range(1, 8)]
+    assert lines["outputs.jsonl"] == [{"node": "keep0", "frame": f.index, "sha1": digest(f.image)} for f in kept]
+
+    recording = Recording(tmp_path / "rec")
+    pipeline = Pipeline(recording.graph(reg), replay=recording)
+    report, messages = run_collecting(pipeline, kinds=["info", "warning"])
+    assert [(f.index, f.image.tobytes()) for f in Keep.got] == [(f.index, f.image.tobytes()) for f in kept]
+    assert [dict(n.drops) for n in report.nodes] == [{}, {"recorded: queue full": 7}, {}]
+    assert pipeline.replay_differs is None
+    assert [(m.kind, m.text) for m in messages] == [("info", "replay: the 3 frames at the sinks are the recorded ones, bit for bit")]
+
+
+def test_latency_runs_from_the_capture_time_when_a_frame_has_one_else_from_its_emission():
+    captured = make_frames(3, 16, 8)
+    for f in captured:
+        f.capture_time = time.monotonic() - 5.0
+    for frames, low, high in ((captured, 5.0, 6.0), (make_frames(3, 16, 8), 0.0, 1.0)):
+        graph, _ = list_graph("listsrc ! identity ! listsink", {"src": frames})
+        report = run_pipeline(Pipeline(graph), timeout=QUICK)
+        assert len(report.latencies) == 3 and all(low <= t < high for t in report.latencies), report.latencies
+
+
+def test_a_frame_keeps_the_birth_time_it_comes_with():
+    frames = make_frames(3, 16, 8)
+    for f in frames:
+        f.born = time.monotonic() - 3.0  # made by an earlier stage, say
+    graph, _ = list_graph("listsrc ! listsink", {"src": frames})
+    report = run_pipeline(Pipeline(graph), timeout=QUICK)
+    assert all(3.0 <= t < 4.0 for t in report.latencies), report.latencies
+
+
+def test_the_time_per_frame_is_the_time_inside_process():
+    report = run_pipeline(Pipeline(launch_pipeline("testsrc count=3 width=16 height=8 ! identity sleep=20 ! nullsink")),
+                          timeout=QUICK)
+    times = report.nodes[1].times
+    assert len(times) == 3 and all(0.02 <= t < 0.5 for t in times), times
+
+
+class Unplug(Node):
+    """A source that emits three frames, then fails when stopped."""
+
+    type_name = "unplug"
+    inputs = {}
+
+    def configure(self, caps):
+        from streamreen import Caps
+
+        return Caps(width=16, height=8, rate=30)
+
+    def generate(self):
+        yield from make_frames(3, 16, 8)
+
+    def stop(self):
+        raise OSError("device busy")
+
+
+def test_a_failure_in_stop_names_no_frame_and_is_posted_with_its_traceback():
+    reg = default_registry().copy()
+    reg.add(Unplug)
+    pipeline = Pipeline(launch_pipeline("unplug ! nullsink", registry=reg))
+    messages = []
+    pipeline.bus.subscribe(messages.append, kinds=["error"])
+    with pytest.raises(NodeError) as failed:
+        run_pipeline(pipeline, timeout=QUICK)
+    assert (failed.value.node, failed.value.frame_index, str(failed.value.cause)) == ("unplug0", None, "device busy")
+    (error,) = messages
+    assert (error.node, error.text, error.data["frame"], error.data["during"]) == ("unplug0", str(failed.value), None, "stop")
+    tb = error.data["traceback"]
+    assert tb == failed.value.traceback
+    assert tb.startswith("Traceback (most recent call last):\n  File ") and tb.endswith("OSError: device busy\n")
+    assert failed.value.report.nodes[0].frames_out == 3
+
+
+class Twice(Node):
+    """Fails on frame 1, and again when stopped, with another type and the same words."""
+
+    type_name = "twice"
+
+    def process(self, frame, pad):
+        if frame.index == 1:
+            raise ValueError("broken")
+        return frame
+
+    def stop(self):
+        raise RuntimeError("broken")
+
+
+def test_a_node_failing_again_with_another_type_is_reported_again():
+    reg = default_registry().copy()
+    reg.add(Twice)
+    pipeline = Pipeline(launch_pipeline("testsrc count=4 width=16 height=8 ! twice ! nullsink", registry=reg))
+    messages = []
+    pipeline.bus.subscribe(messages.append, kinds=["error"])
+    with pytest.raises(NodeError) as failed:
+        run_pipeline(pipeline, timeout=QUICK)
+    assert type(failed.value.cause) is ValueError and failed.value.frame_index == 1
+    assert [(m.node, m.data["during"], m.data["frame"], m.data["traceback"].splitlines()[-1]) for m in messages] == [
+        ("twice0", "process", 1, "ValueError: broken"), ("twice0", "stop", None, "RuntimeError: broken")]
+
+
+class Stuck(Node):
+    """Hangs in process until ``Stuck.release`` (at most 8 s)."""
+
+    type_name = "stuck"
+    release = threading.Event()
+    stopped: list[str] = []
+
+    def process(self, frame, pad):
+        Stuck.release.wait(8.0)
+        return frame
+
+    def stop(self):
+        Stuck.stopped.append(self.name)
+
+
+class LateFailure(Node):
+    """Fails in process once ``LateFailure.go`` is set."""
+
+    type_name = "latefailure"
+    go = threading.Event()
+
+    def process(self, frame, pad):
+        LateFailure.go.wait(8.0)
+        raise ValueError("late failure")
+
+
+def stuck_registry():
+    Stuck.release.clear()
+    Stuck.stopped = []
+    LateFailure.go.clear()
+    reg = default_registry().copy()
+    reg.add(Stuck)
+    reg.add(LateFailure)
+    return reg
+
+
+def leave_the_stuck_threads():
+    Stuck.release.set()
+    LateFailure.go.set()
+    for thread in threading.enumerate():
+        if thread.name.startswith("streamreen:"):
+            thread.join(5.0)
+
+
+def test_an_abort_leaves_the_nodes_still_at_work_after_the_grace_even_when_the_stall_rule_closes_again():
+    graph, _ = list_graph("listsrc ! tee name=t ! stuck ! listsink key=a  t. ! stuck ! listsink key=b",
+                          {"src": make_frames(1, 16, 8)}, registry=stuck_registry())
+    pipeline = Pipeline(graph, stall_timeout=0.3)
+    warnings = []
+    pipeline.bus.subscribe(warnings.append, kinds=["warning"])
+    pipeline.bus.subscribe(lambda m: pipeline.abort() if not pipeline.interrupted else None, kinds=["progress"])
+    start = time.monotonic()
+    try:
+        report = pipeline.run(progress_interval=0.1)  # aborted from the first progress message, in this thread
+        took = time.monotonic() - start
+        stopped = list(Stuck.stopped)  # the nodes left behind are not stopped
+    finally:
+        leave_the_stuck_threads()
+    assert report.interrupted and 1.0 <= took < 3.0 and stopped == []
+    assert [(w.node, w.text, w.data) for w in warnings] == [
+        (None, "no frame moved for 0.3 s after the stop; leaving without stuck0, stuck1", {"nodes": ["stuck0", "stuck1"]})]
+
+
+def test_a_failure_after_an_abort_does_not_put_off_leaving_the_nodes_still_at_work():
+    graph, _ = list_graph("listsrc ! tee name=t ! stuck ! listsink key=a  t. ! latefailure ! listsink key=b",
+                          {"src": make_frames(1, 16, 8)}, registry=stuck_registry())
+    pipeline = Pipeline(graph, stall_timeout=6.0)  # a failure alone would give the nodes 6 s
+
+    def abort_then_fail():
+        pipeline.abort()
+        LateFailure.go.set()
+
+    threading.Timer(0.2, abort_then_fail).start()
+    warnings = []
+    pipeline.bus.subscribe(warnings.append, kinds=["warning"])
+    start = time.monotonic()
+    try:
+        with pytest.raises(NodeError, match="late failure"):
+            pipeline.run()
+        took = time.monotonic() - start
+    finally:
+        leave_the_stuck_threads()
+    assert 1.0 <= took < 3.5
+    assert [w.text for w in warnings] == ["still at work 1 s after the abort; leaving without stuck0"]
+
+
+def test_a_stop_waits_for_a_drain_longer_than_the_stall_timeout_while_frames_move():
+    pipeline = Pipeline(launch_pipeline("testsrc count=0 width=16 height=8 ! identity sleep=100 ! nullsink"), stall_timeout=0.4)
+    warnings = []
+    pipeline.bus.subscribe(warnings.append, kinds=["warning"])
+    threading.Timer(0.3, pipeline.request_stop).start()
+    report = run_pipeline(pipeline, timeout=QUICK)
+    # about 5 frames queued or in hand at the stop: 0.5 s of draining, a frame every 0.1 s
+    assert report.interrupted and warnings == []
+    assert report.nodes[2].frames_in == report.nodes[1].frames_out == report.nodes[1].frames_in == report.nodes[0].frames_out
+
+
+def test_a_node_slower_than_the_stall_timeout_is_not_given_up_without_a_stop():
+    pipeline = Pipeline(launch_pipeline("testsrc count=2 width=16 height=8 ! identity sleep=350 ! nullsink"), stall_timeout=0.2)
+    report = run_pipeline(pipeline, timeout=QUICK)
+    assert not report.interrupted and report.nodes[2].frames_in == 2
+
+
+def test_a_subscriber_may_ask_for_every_kind_but_no_unknown_one():
+    from streamreen._bus import MESSAGE_KINDS, Bus, Message
+
+    bus = Bus()
+    got = []
+    bus.subscribe(got.append, kinds=MESSAGE_KINDS)
+    for kind in MESSAGE_KINDS:
+        bus.post(Message(kind, kind))
+    bus.dispatch()
+    assert [m.kind for m in got] == list(MESSAGE_KINDS)
+    with pytest.raises(ValueError) as refused:
+        bus.subscribe(got.append, kinds=["error", "eos", "bogus", "debug"])
+    assert str(refused.value) == (
+        "unknown message kinds ['bogus', 'debug']; expected "
+        "('error', 'warning', 'info', 'eos', 'latency', 'dropped', 'progress', 'stats')")
+
+
+def test_the_progress_of_two_sources_has_no_total_and_the_median_of_the_last_30_latencies():
+    graph, _ = list_graph("listsrc key=a ! s.sink_0  listsrc key=b ! s.sink_1  sidebyside name=s ! listsink",
+                          {"a": make_frames(40, 16, 8), "b": make_frames(40, 16, 8, seed=1)})
+    pipeline = Pipeline(graph)
+    report = run_pipeline(pipeline, timeout=QUICK)
+    pipeline._post_progress(time.monotonic())
+    (progress,) = pipeline.bus.dispatch()
+    assert len(report.latencies) == 40
+    assert {k: progress.data[k] for k in ("done", "total", "produced", "latency_ms", "dropped", "live")} == {
+        "done": 40, "total": None, "produced": 80, "latency_ms": 1000.0 * sorted(report.latencies[-30:])[15],
+        "dropped": 0, "live": False}
+
+
+def test_single_thread_mode_reports_the_exception_a_node_raised_in_process():
+    reg = default_registry().copy()
+    reg.add(Chatty)
+    with pytest.raises(NodeError) as failed:
+        Pipeline(launch_pipeline("testsrc count=4 width=16 height=8 ! chatty fail_at=2 ! nullsink", registry=reg),
+                 single_thread=True).run()
+    assert (failed.value.node, failed.value.frame_index, type(failed.value.cause), str(failed.value.cause)) == (
+        "chatty0", 2, ValueError, "no")
+
+
+@pytest.mark.parametrize("single_thread", [True, False])
+def test_a_stopped_run_still_flushes_every_node(single_thread):
+    graph, collected = list_graph("listsrc ! identity ! holder ! listsink", {"src": make_frames(20, 16, 8)},
+                                  registry=single_thread_registry())
+    pipeline = Pipeline(graph, single_thread=single_thread, stall_timeout=2.0)
+    identity = pipeline._runtimes["identity0"].node
+    original = identity.process
+
+    def process(frame, pad):
+        if frame.index == 2:
+            pipeline.request_stop()
+        return original(frame, pad)
+
+    identity.process = process
+    report = run_pipeline(pipeline, timeout=QUICK)
+    held = report.nodes[2].frames_in
+    assert report.interrupted and 3 <= held < 20
+    assert [f.index for f in collected["out"]] == list(range(held))  # what the holder held, emitted in its flush
+
+
+class Camera(Node):
+    """A live source that never ends by itself and notes when its generator is closed."""
+
+    type_name = "camera"
+    inputs = {}
+    closed: list[str] = []
+
+    def configure(self, caps):
+        from streamreen import Caps
+
+        return Caps(width=16, height=8, rate=30, extra={"live": True})
+
+    def generate(self):
+        self.frames = self._frames()  # kept, so only an explicit close runs its finally
+        return self.frames
+
+    def _frames(self):
+        try:
+            i = 0
+            while True:
+                frame = make_frames(1, 16, 8)[0]
+                frame.index = frame.pts = i
+                yield frame
+                i += 1
+                time.sleep(0.005)
+        finally:
+            Camera.closed.append("closed")
+
+
+def test_a_stopped_source_closes_its_generator_before_the_end_of_stream():
+    Camera.closed = []
+    reg = default_registry().copy()
+    reg.add(Camera)
+    pipeline = Pipeline(launch_pipeline("camera ! nullsink", registry=reg), stall_timeout=2.0)
+    threading.Timer(0.2, pipeline.request_stop).start()
+    start = time.monotonic()
+    report = run_pipeline(pipeline, timeout=QUICK)
+    assert time.monotonic() - start < 1.5  # the sink got the end of stream: the stall rule did not end the run
+    sink = report.nodes[1]
+    assert report.interrupted and Camera.closed == ["closed"] and sink.frames_in + sink.dropped == report.nodes[0].frames_out > 0
+
+
+def test_the_stats_table_and_figures_of_a_report_exactly():
+    from collections import Counter
+
+    from streamreen._stats import NodeStats, RunReport
+
+    src = NodeStats("src", "testsrc", 0, 4)
+    slow = NodeStats("slow", "identity", 4, 3, Counter({"late": 1}), [0.001, 0.002, 0.003, 0.010], 2)
+    out = NodeStats("out", "nullsink", 3, 0, Counter({"queue full (drop-oldest)": 2, "late": 1}), [0.0005] * 3, 1)
+    report = RunReport([src, slow, out], [0.010, 0.020, 0.030, 0.100], 1.5, declared_latency_ms=33.3)
+    assert src.time_ms() == (0.0, 0.0) and slow.time_ms() == pytest.approx((4.0, 8.95)) and out.time_ms() == pytest.approx((0.5, 0.5))
+    assert report.latency_ms() == pytest.approx((25.0, 89.5, 100.0)) and RunReport([], [], 0.0).latency_ms() == (0.0, 0.0, 0.0)
+    assert (src.dropped, slow.dropped, out.dropped, report.dropped) == (0, 1, 3, 4)
+    assert report.table().splitlines() == [
+        "node             type              in     out  drops  mean ms   p95 ms queue",
+        "----------------------------------------------------------------------------",
+        "src              testsrc            0       4      0     0.00     0.00     0",
+        "slow             identity           4       3      1     4.00     8.95     2",
+        "out              nullsink           3       0      3     0.50     0.50     1",
+        "end-to-end latency: p50 25.0 ms, p95 89.5 ms, max 100.0 ms over 4 frames; declared lookahead 33 ms",
+        "drops: out: late x1, out: queue full (drop-oldest) x2, slow: late x1",
+    ]
+    assert RunReport([src], [], 0.0).table().splitlines()[-1] == (
+        "end-to-end latency: p50 0.0 ms, p95 0.0 ms, max 0.0 ms over 0 frames; declared lookahead 0 ms")
+    assert (report.interrupted, report.error, RunReport([], [], 0.0).declared_latency_ms) == (False, None, 0.0)
+
+
+def test_a_recorded_run_writes_each_late_drop_with_its_node_and_pad(tmp_path):
+    frames = make_frames(4, 16, 8)
+    for f in frames:
+        f.capture_time = time.monotonic() - (10.0 if f.index % 2 else 0.0)  # the odd ones captured long ago
+    graph, collected = list_graph("listsrc ! identity ! listsink", {"src": frames}, live=True)
+    run_pipeline(Pipeline(graph, max_latency_ms=5000, queue_size=8, record=str(tmp_path / "rec")), timeout=QUICK)
+    assert [f.index for f in collected["out"]] == [0, 2]
+    decisions = [json.loads(x) for x in (tmp_path / "rec" / "decisions.jsonl").read_text().splitlines()]
+    assert decisions == [{"node": "identity0", "pad": "sink", "frame": i, "reason": "late"} for i in (1, 3)]
+    assert Recording(tmp_path / "rec").run["budget_ms"] == 5000
+
+
+def test_the_report_carries_the_declared_lookahead():
+    reg = default_registry().copy()
+    reg.add(Window)
+    report = run_pipeline(Pipeline(launch_pipeline("testsrc count=2 width=16 height=8 rate=30 ! window frames=15 ! nullsink",
+                                                   registry=reg)), timeout=QUICK)
+    assert report.declared_latency_ms == pytest.approx(500.0)
+    assert report.table().splitlines()[-1].endswith("; declared lookahead 500 ms")
