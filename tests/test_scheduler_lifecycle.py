@@ -358,3 +358,65 @@ def test_a_failure_before_the_first_frame_says_in_which_step(step, words):
         pipeline.run()
     assert (failed.value.node, failed.value.frame_index, str(failed.value.cause)) == ("refuses0", None, words)
     assert [(m.node, m.data["during"], m.data["frame"]) for m in errors] == [("refuses0", step, None)]
+
+
+def test_dispatching_an_empty_bus_does_not_wait_unless_asked():
+    bus = Bus()
+    t0 = time.monotonic()
+    assert bus.dispatch() == []
+    assert time.monotonic() - t0 < 0.2
+    t0 = time.monotonic()
+    assert bus.dispatch(timeout=0.3) == []
+    assert time.monotonic() - t0 >= 0.25
+
+
+class Wide(Node):
+    """Declares 400 ms of lookahead (12 frames at 30 fps)."""
+
+    type_name = "wide"
+
+    def lookahead(self):
+        return 12
+
+    def process(self, frame, pad):
+        return frame
+
+
+def test_a_budget_too_small_for_a_pipeline_file_names_the_file(tmp_path):
+    reg = registry()
+    reg.add(Wide)
+    path = tmp_path / "live.yaml"
+    path.write_text("nodes:\n  src: {type: testsrc, live: true, rate: 30}\n  w: {type: wide}\n  out: {type: nullsink}\n"
+                    "links:\n  - {from: src, to: w}\n  - {from: w, to: out}\n")
+    graph = load_pipeline(path, registry=reg, max_latency_ms=1000)
+    with pytest.raises(PipelineError) as refused:
+        Pipeline(graph, max_latency_ms=300)
+    [problem] = refused.value.problems
+    assert problem.file == str(path) and "does not fit the latency budget of 300 ms" in problem.message
+
+
+class Reader(Node):
+    """Keeps the store its pipeline gave it."""
+
+    type_name = "reader"
+    seen: list = []
+
+    def start(self):
+        Reader.seen.append(self.shared)
+
+    def process(self, frame, pad):
+        return frame
+
+
+def test_the_nodes_of_one_pipeline_share_one_store_and_another_pipeline_has_its_own():
+    from streamreen._node import Shared
+
+    reg = registry()
+    reg.add(Reader)
+    Reader.seen = []
+    first = Pipeline(launch_pipeline("testsrc count=2 ! reader ! reader ! nullsink", registry=reg))
+    first.run()
+    second = Pipeline(launch_pipeline("testsrc count=2 ! reader ! nullsink", registry=reg))
+    second.run()
+    a, b, c = Reader.seen
+    assert isinstance(a, Shared) and a is b is first.shared and c is second.shared and c is not a
