@@ -420,3 +420,14 @@ def test_the_nodes_of_one_pipeline_share_one_store_and_another_pipeline_has_its_
     second.run()
     a, b, c = Reader.seen
     assert isinstance(a, Shared) and a is b is first.shared and c is second.shared and c is not a
+
+
+def test_when_a_start_fails_the_nodes_started_before_it_are_stopped_and_those_after_it_are_not():
+    reg = registry()
+    reg.add(Refuses)
+    Tracer.calls = []
+    pipeline = Pipeline(launch_pipeline("testsrc count=2 width=16 height=8 ! tracer ! refuses step=start ! tracer ! nullsink",
+                                        registry=reg))
+    with pytest.raises(NodeError):
+        pipeline.run()
+    assert Tracer.calls == [("tracer0", "prepare"), ("tracer0", "start"), ("tracer0", "stop")]
