@@ -65,7 +65,7 @@ from streamreen_io import open_input, upright
 
 from ..layout import expression_measures, inter_ocular, jitter
 from ..track.tracking import TrackingParams, scene_cut, shrink, thumbnail
-from ..transfer.glasses import WEARS_GLASSES, rim_coverage, rim_evidence, rim_lines, rim_mask, rim_paths
+from ..transfer.glasses import find_rims
 from ..transfer.region import skin_likelihood
 
 CUT_THRESHOLD = TrackingParams().cut_threshold
@@ -344,13 +344,11 @@ def target_rims(image: np.ndarray, lm: np.ndarray, before: float | None) -> tupl
     x1, y1 = np.ceil(lm.max(0) + 2).astype(int)
     crop = np.ascontiguousarray(image[y0:y1, x0:x1])
     points = (lm - np.array([x0, y0], np.float32)).astype(np.float32)
-    lines = rim_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), skin_likelihood(crop, points), points)
-    paths = rim_paths(lines, points)
-    evidence = rim_evidence(rim_coverage(paths), before)
-    if evidence < WEARS_GLASSES:
+    evidence, found = find_rims(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), skin_likelihood(crop, points), points, before)
+    if found is None:
         return None, evidence
     rims = np.zeros(image.shape[:2], bool)
-    rims[y0:y1, x0:x1][: crop.shape[0], : crop.shape[1]] = rim_mask(lines, points, paths)
+    rims[y0:y1, x0:x1][: crop.shape[0], : crop.shape[1]] = found
     return rims, evidence
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..layout import JAW, inter_ocular
 from .masks import target_mask
-from .glasses import WEARS_GLASSES, rim_coverage, rim_evidence, rim_lines, rim_mask, rim_paths
+from .glasses import find_rims
 from .region import lifted_brows, replaced_region, shading_weights, skin_likelihoods
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
@@ -164,11 +164,9 @@ def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor:
     mode, before = rims
     evidence, kept = None, None
     if mode != "ignore":
-        lines = rim_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_skin, actor)
-        paths = rim_paths(lines, actor)
-        evidence = rim_evidence(rim_coverage(paths), before)
-        if mode == "keep" or evidence >= WEARS_GLASSES:
-            kept = rim_mask(lines, actor, paths) & mask
+        evidence, found = find_rims(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_skin, actor, before, keep=mode == "keep")
+        if found is not None:
+            kept = found & mask
             mask &= ~kept
     shade = (shading_weights(texture, user, user_chroma) * inside, shading_weights(crop, actor, actor_chroma))
     return mask, skin, shade, (evidence, kept)

@@ -139,3 +139,14 @@ def rim_mask(lines: np.ndarray, points: np.ndarray, paths: list[tuple[np.ndarray
     mask = np.zeros(lines.shape, bool)
     mask[ys[keep], xs[keep]] = True
     return mask
+
+
+def find_rims(gray: np.ndarray, skin: np.ndarray, points: np.ndarray, before: float | None,
+              keep: bool = False) -> tuple[float, np.ndarray | None]:
+    """One frame's step of the track's glasses rims: (the running evidence, with ``before``
+    the track's on the frames before, None on its first; the rims (h, w) bool where that
+    evidence reaches :data:`WEARS_GLASSES`, or on every frame with ``keep``, else None)."""
+    lines = rim_lines(gray, skin, points)
+    paths = rim_paths(lines, points)
+    evidence = rim_evidence(rim_coverage(paths), before)
+    return evidence, rim_mask(lines, points, paths) if keep or evidence >= WEARS_GLASSES else None
