@@ -29,9 +29,11 @@ def with_ring(points: np.ndarray, scale: float = 1.25) -> np.ndarray:
     return np.vstack([p, centre + directions * radius[:, None]]).astype(np.float32)
 
 
-def triangulate(points: np.ndarray) -> np.ndarray:
-    """Delaunay triangles of (N, 2) points as (K, 3) int32 vertex indices."""
-    p = np.asarray(points, np.float64)
+def triangulate(points: np.ndarray, skip=()) -> np.ndarray:
+    """Delaunay triangles of (N, 2) points as (K, 3) int32 vertex indices, leaving out the
+    points whose indices are in ``skip``."""
+    keep = np.setdiff1d(np.arange(len(points)), np.asarray(skip, int))
+    p = np.asarray(points, np.float64)[keep]
     lo, hi = p.min(0) - 10, p.max(0) + 10
     subdiv = cv2.Subdiv2D((int(lo[0]), int(lo[1]), int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1))
     for x, y in p:
@@ -40,8 +42,8 @@ def triangulate(points: np.ndarray) -> np.ndarray:
     for x1, y1, x2, y2, x3, y3 in subdiv.getTriangleList():
         idx = [int(np.argmin(((p - (x, y)) ** 2).sum(1))) for x, y in ((x1, y1), (x2, y2), (x3, y3))]
         if len(set(idx)) == 3:
-            triangles.append(idx)
-    return np.array(triangles, np.int32)
+            triangles.append(keep[idx])
+    return np.array(triangles, np.int32).reshape(-1, 3)
 
 
 def triangle_affines(dst: np.ndarray, src: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -55,6 +57,15 @@ def triangle_affines(dst: np.ndarray, src: np.ndarray, triangles: np.ndarray) ->
     except np.linalg.LinAlgError:
         x = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(dh, s)])
     return np.transpose(x, (0, 2, 1))
+
+
+def _thin_first(dst: np.ndarray, triangles: np.ndarray, thin: float = 1.0) -> np.ndarray:
+    """The order to paint (K, 3) ``triangles`` of (N, 2) ``dst`` in: those under ``thin``
+    px of area first, so that their neighbours' edges take the pixels of a triangle squeezed
+    to a sliver (whose affine is all but singular); then the others, in index order."""
+    d = np.asarray(dst, np.float64)[triangles]
+    area = np.abs((d[:, 1, 0] - d[:, 0, 0]) * (d[:, 2, 1] - d[:, 0, 1]) - (d[:, 2, 0] - d[:, 0, 0]) * (d[:, 1, 1] - d[:, 0, 1])) / 2
+    return np.concatenate([np.flatnonzero(area < thin), np.flatnonzero(area >= thin)])
 
 
 class TriangleRaster:
@@ -74,8 +85,8 @@ class TriangleRaster:
             self.x1, self.y1 = min(self.x1, clip[2]), min(self.y1, clip[3])
         self.ids = np.full((max(self.y1 - self.y0, 0), max(self.x1 - self.x0, 0)), -1, np.int32)
         corners = np.round((dst - np.array([self.x0, self.y0], np.float32)) * 16).astype(np.int32)
-        for k, tri in enumerate(triangles if self.ids.size else []):  # OpenCV refuses an empty image
-            cv2.fillConvexPoly(self.ids, corners[tri], k, cv2.LINE_8, 4)
+        for k in (_thin_first(dst, triangles) if self.ids.size else []):  # OpenCV refuses an empty image
+            cv2.fillConvexPoly(self.ids, corners[triangles[k]], int(k), cv2.LINE_8, 4)
         self.inside = self.ids >= 0
         if within is not None and self.ids.size:
             cx, cy = (0, 0) if clip is None else clip[:2]

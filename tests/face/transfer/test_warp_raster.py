@@ -158,3 +158,26 @@ def test_the_ring_lies_at_the_scaled_reach_in_twelve_directions() -> None:
             offset = point - centre
             reach = ((points - centre) @ direction).max()
             np.testing.assert_allclose(offset, scale * reach * direction, atol=2e-3)
+
+
+def test_a_triangulation_can_leave_points_out() -> None:
+    rng = np.random.default_rng(3)
+    points = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    skip = [4, 7, 20]
+    triangles = triangulate(points, skip=skip)
+    assert not np.isin(triangles, skip).any()
+    keep = np.setdiff1d(np.arange(30), skip)
+    expected = scipy.spatial.Delaunay(points[keep]).simplices
+    assert {frozenset(keep[t]) for t in expected} == {frozenset(t) for t in triangles.tolist()}
+
+
+def test_a_triangle_squeezed_thin_leaves_its_pixels_to_its_neighbours() -> None:
+    """Two triangles either side of a third pressed to a sliver (as the opening between lips
+    that meet): every pixel goes to one of the two, whichever order the triangles come in."""
+    dst = np.array([[0, 0], [40, 0], [40, 10], [40, 10.001], [0, 20]], np.float32)
+    for order in ([0, 1, 2], [0, 2, 1], [2, 0, 1], [1, 2, 0]):
+        triangles = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4]], np.int32)[order]
+        sliver = order.index(1)
+        raster = TriangleRaster(dst, triangles, (30, 50))
+        assert raster.inside.sum() > 300
+        assert not (raster.ids[raster.inside] == sliver).any()
