@@ -6,21 +6,24 @@ mouth interior (``mouth=actor``) blended in by the weights of :mod:`.mouth`."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import cv2
 import numpy as np
 
-from ..layout import JAW, inter_ocular
+from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
 from .region import lifted_brows, replaced_region, shading_weights, skin_likelihoods
+from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
-from .warp import TriangleRaster, triangle_affines, warp, with_ring
+from .warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
 
 SEAMS = ("skin", "paper")
 GLASSES = ("auto", "keep", "ignore")
+LIPS = ("actor", "paper")
 RING_SCALES = {"skin": 1.6, "paper": 1.25}  # the skin seam may run up the forehead: the warp must reach it
 
 
@@ -38,6 +41,13 @@ class Reference:
     seam: np.ndarray
     ring_scale: float = 1.25
 
+    @cached_property
+    def lipless(self) -> np.ndarray:
+        """(K', 3) int32: Delaunay triangles over ``shape`` without the inner lips, which
+        may join the upper lip to the lower across the teeth; ``lips="actor"`` warps the
+        face through these and the mouth through :data:`.lips.LIP_TRIANGLES`."""
+        return triangulate(self.shape, skip=INNER_LIPS)
+
 
 def _face_box(actor: np.ndarray, user: np.ndarray, image_shape: tuple[int, int], pad: int = 2) -> tuple[int, int, int, int]:
     """(x0, y0, x1, y1): both faces' outlines up to their foreheads, within the image."""
@@ -53,7 +63,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   sources: list[tuple[np.ndarray, np.ndarray, float]], reference: Reference,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
                   mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
-                  rims_before: float | None = None) -> tuple[np.ndarray, dict[str, Any]] | None:
+                  rims_before: float | None = None, lips: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -72,7 +82,9 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     ``glasses`` (seam="skin"): ``"auto"`` keeps the actor's glasses rims (:mod:`.glasses`) on
     top of the new face where the track's running rim evidence, ``rims_before`` on the
     frames before (None: the first), reaches ``WEARS_GLASSES``; ``"keep"`` keeps whatever
-    rims are found on every frame; ``"ignore"`` looks for none.
+    rims are found on every frame; ``"ignore"`` looks for none. ``lips="actor"``: the
+    reenacted inner lips take the actor's gap, closing where the actor's close
+    (:mod:`.lips`); ``"paper"``: the shape transfer's.
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
@@ -85,12 +97,20 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         raise ValueError(f"seam must be one of {', '.join(SEAMS)}, found {seam!r}")
     if glasses not in GLASSES:
         raise ValueError(f"glasses must be one of {', '.join(GLASSES)}, found {glasses!r}")
+    if lips not in LIPS:
+        raise ValueError(f"lips must be one of {', '.join(LIPS)}, found {lips!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
         w = landmark_mouth_weights(target)[:, None]
         reenacted = ((1 - w) * reenacted + w * transfer_shape(target, [(pts, b) for pts, _, b in mouth_sources], w_nr)).astype(np.float32)
+    shut = teeth = 0.0
+    if lips == "actor":
+        shown = [teeth_shown(picture, pts) for pts, picture, _ in mouth_sources or sources]
+        shut, teeth = closure(target), float(sum(b * t for (_, _, b), t in zip(mouth_sources or sources, shown)))
+        reenacted = follow_actor(reenacted, target, teeth)
     dst = with_ring(reenacted, reference.ring_scale)
+    triangles = reference.lipless if lips == "actor" else reference.triangles
     if seam == "paper":
         # the seam never leaves the actor's feature mask: warp only there (and one pixel
         # around it, which the Poisson guidance reads)
@@ -100,12 +120,12 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         within = cv2.dilate(inside_actor, np.ones((3, 3), np.uint8)) > 0
     else:
         clip, within = _face_box(actor, reenacted, image_shape), None
-    raster = TriangleRaster(dst, reference.triangles, image_shape, clip=clip, within=within)
+    raster = TriangleRaster(dst, triangles, image_shape, clip=clip, within=within)
     if not raster.inside.any():
         return None
 
     def warped(pts: np.ndarray, picture: np.ndarray) -> np.ndarray:
-        return warp(picture, raster, triangle_affines(dst, with_ring(pts, reference.ring_scale), reference.triangles)).astype(np.float32)
+        return warp(picture, raster, triangle_affines(dst, with_ring(pts, reference.ring_scale), triangles)).astype(np.float32)
 
     texture = np.zeros(raster.ids.shape + (3,), np.float32)
     for (pts, picture, b), (m_pts, m_picture, _) in zip(sources, mouth_sources or sources):
@@ -115,11 +135,26 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         else:
             weight = mouth_weight_map(reenacted, raster.box)[..., None]
             texture += b * ((1 - weight) * eyes + weight * warped(m_pts, m_picture))
+    if lips == "actor":
+        mouths = []
+        for (pts, picture, b), t in zip(mouth_sources or sources, shown):
+            gap = lip_gap(reenacted) * float(inter_ocular(pts)) / max(float(inter_ocular(reenacted)), 1e-9)
+            mouths.append((onto_lips(pts, gap, PULL * t), picture, b))
+        (lx0, ly0, lx1, ly1), lip_part, reach = lip_texture(mouths, reenacted, raster.box, image_shape)
+        x0, y0 = raster.box[:2]
+        region = texture[ly0 - y0 : ly1 - y0, lx0 - x0 : lx1 - x0]
+        reach &= raster.inside[ly0 - y0 : ly1 - y0, lx0 - x0 : lx1 - x0]
+        region[reach] = lip_part[reach]
+        if shut * teeth > 0:
+            _, actor_lips, actor_reach = lip_texture([(actor, image, 1.0)], reenacted, raster.box, image_shape)
+            crease = crease_factor(actor_lips, actor_reach & reach, reenacted - np.float32([lx0, ly0]), shut * teeth)
+            if crease is not None:
+                region *= crease[..., None]
     texture = np.clip(texture + 0.5, 0, 255).astype(np.uint8)
     inside = cv2.erode(raster.inside.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
     x0, y0, x1, y1 = raster.box
     if seam == "paper":
-        mask = warp(reference.seam, raster, triangle_affines(dst, reference.shape, reference.triangles), cv2.INTER_NEAREST) > 127
+        mask = warp(reference.seam, raster, triangle_affines(dst, reference.shape, triangles), cv2.INTER_NEAREST) > 127
         transfer = {"box": raster.box, "image": texture, "seam": (mask & inside).astype(np.uint8)}
     else:
         origin = np.array([x0, y0], np.float32)

@@ -14,7 +14,7 @@ from streamreen import Caps, Frame, Node, prop
 
 from ..srcdb.nodes import DatabaseNode, DbProps
 from .composite import BLENDS, composite
-from .face import GLASSES, RING_SCALES, SEAMS, Reference, transfer_face
+from .face import GLASSES, LIPS, RING_SCALES, SEAMS, Reference, transfer_face
 from .masks import seam_mask
 from .mouth import lay_interior
 from .shape_transfer import dissolve_weights, smoothed_target
@@ -34,6 +34,7 @@ class WarperProps(DbProps):
     wait: int = prop(30, min=1, doc="frames a frame may wait for the next cluster centre's selection; then the previous one serves alone")
     dissolve: int = prop(5, min=1, doc="frames over which a change of selection is spread at least: the paper's in-between interpolation averaged over that many frames (1: the paper's)")
     mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
+    lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
@@ -151,7 +152,7 @@ class Warper(DatabaseNode):
         before = self._rims[1] if self._rims[0] == track else None
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
                              mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
-                             glasses=p.glasses, rims_before=before)
+                             glasses=p.glasses, rims_before=before, lips=p.lips)
         if done is None:
             return frame
         reenacted, transfer = done

@@ -1,5 +1,5 @@
 """The ``warper`` node hands its properties to the transfer: its reenacted landmarks follow
-``w_nr`` and the paper's formula (a database stand-in holds the drawn user of the picture
+``w_nr`` and the paper's formula (with ``lips=actor`` the actor's lip gap) (a database stand-in holds the drawn user of the picture
 tests, so no tracking runs)."""
 
 from fractions import Fraction
@@ -10,6 +10,7 @@ import pytest
 
 from streamreen import Frame
 from streamreen_face.srcdb import nodes as srcdb_nodes
+from streamreen_face.transfer.lips import follow_actor
 from streamreen_face.transfer.nodes import Blender, BlenderProps, Warper, WarperProps
 
 from .test_picture import SIZE, Scene, draw_mark, reenacted
@@ -32,13 +33,13 @@ def scene():
     return Scene()
 
 
-@pytest.mark.parametrize("w_nr", [0.65, 0.3])
-def test_the_warper_reenacts_with_its_w_nr(scene, w_nr, monkeypatch):
+@pytest.mark.parametrize(("w_nr", "lips"), [(0.65, "paper"), (0.3, "paper"), (0.65, "actor")])
+def test_the_warper_reenacts_with_its_w_nr_and_lips(scene, w_nr, lips, monkeypatch):
     db = OneFrameDatabase(header={"reference_frame": 0, "size": [SIZE, SIZE]}, indices=np.array([0]),
                           landmarks=scene.user[None], picture=draw_mark(scene.user_image, scene.user, "left brow"))
     monkeypatch.setattr(srcdb_nodes, "locate", lambda *args, **kwargs: ("user.srcdb", "key"))
     monkeypatch.setattr(srcdb_nodes, "load_fresh", lambda *args, **kwargs: db)
-    warper = Warper(WarperProps(source="user.mp4", w_nr=w_nr, seam="paper"))
+    warper = Warper(WarperProps(source="user.mp4", w_nr=w_nr, seam="paper", lips=lips))
     warper.start()
     out = []
     for t in range(3):
@@ -48,6 +49,8 @@ def test_the_warper_reenacts_with_its_w_nr(scene, w_nr, monkeypatch):
     out += warper.flush()
     warper.stop()
     expected = reenacted(scene.actor.astype(np.float64), scene.user.astype(np.float64), w_nr)
+    if lips == "actor":
+        expected = follow_actor(expected, scene.actor)
     assert [f.index for f in out] == [0, 1, 2]
     for f in out:
         assert np.abs(f.meta["reenacted_landmarks"] - expected).max() < 1e-3
