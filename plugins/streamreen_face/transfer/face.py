@@ -63,7 +63,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   sources: list[tuple[np.ndarray, np.ndarray, float]], reference: Reference,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
                   mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
-                  rims_before: float | None = None, lips: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
+                  rims_before: float | None = None, lips: str = "paper", teeth_of: list[float] | None = None) -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -84,7 +84,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     frames before (None: the first), reaches ``WEARS_GLASSES``; ``"keep"`` keeps whatever
     rims are found on every frame; ``"ignore"`` looks for none. ``lips="actor"``: the
     reenacted inner lips take the actor's gap, closing where the actor's close
-    (:mod:`.lips`); ``"paper"``: the shape transfer's.
+    (:mod:`.lips`); ``"paper"``: the shape transfer's. ``teeth_of``: :func:`.lips.teeth_shown`
+    of each mouth source (of ``mouth_sources``, else ``sources``), if known.
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
@@ -106,7 +107,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         reenacted = ((1 - w) * reenacted + w * transfer_shape(target, [(pts, b) for pts, _, b in mouth_sources], w_nr)).astype(np.float32)
     shut = teeth = 0.0
     if lips == "actor":
-        shown = [teeth_shown(picture, pts) for pts, picture, _ in mouth_sources or sources]
+        shown = teeth_of if teeth_of is not None else [teeth_shown(picture, pts) for pts, picture, _ in mouth_sources or sources]
         shut, teeth = closure(target), float(sum(b * t for (_, _, b), t in zip(mouth_sources or sources, shown)))
         reenacted = follow_actor(reenacted, target, teeth)
     dst = with_ring(reenacted, reference.ring_scale)

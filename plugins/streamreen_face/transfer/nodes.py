@@ -16,6 +16,7 @@ from ..srcdb.nodes import DatabaseNode, DbProps
 from .composite import BLENDS, composite
 from .face import GLASSES, LIPS, RING_SCALES, SEAMS, Reference, transfer_face
 from .masks import seam_mask
+from .lips import teeth_shown
 from .mouth import lay_interior
 from .shape_transfer import dissolve_weights, smoothed_target
 from .warp import triangulate, with_ring
@@ -79,6 +80,7 @@ class Warper(DatabaseNode):
         self._held: deque[Frame] = deque()
         self._centres: dict[int, tuple[int, int]] = {}  # cluster centre frame -> database positions of the eyes' and the mouth's selection
         self._image = lru_cache(maxsize=8)(db.image)
+        self._teeth = lru_cache(maxsize=256)(lambda pos: teeth_shown(self._image(pos), db.landmarks[pos]))
         self._rims: tuple[tuple[Any, Any], float | None] = ((None, None), None)  # (shot, face id), its rim evidence
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
@@ -152,7 +154,8 @@ class Warper(DatabaseNode):
         before = self._rims[1] if self._rims[0] == track else None
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
                              mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
-                             glasses=p.glasses, rims_before=before, lips=p.lips)
+                             glasses=p.glasses, rims_before=before, lips=p.lips,
+                             teeth_of=[self._teeth(mouth) for (_, mouth), _ in chosen] if p.lips == "actor" else None)
         if done is None:
             return frame
         reenacted, transfer = done
