@@ -1,6 +1,6 @@
 """Transfer benchmark (issue 5): warper plus blender per frame, on one core.
 
-    python benchmarks/bench_transfer.py [--source d3.mp4] [--target d12.mp4] [--frames 150] [--repeat 3] [--glasses auto] [--lips actor]
+    python benchmarks/bench_transfer.py [--source d3.mp4] [--target d12.mp4] [--frames 150] [--repeat 3] [--glasses auto] [--lips actor] [--eyelids actor]
 
 Runs tracking and matching once, then times the warper and the blender over the same frames
 with OpenCV and BLAS held to one thread, ``--repeat`` times (the best run counts: the VM's
@@ -54,6 +54,7 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--glasses", default="auto", help="the warper's glasses property (ignore: no rims looked for)")
     parser.add_argument("--lips", default="actor", help="the warper's lips property (paper: the shape transfer's lip gap)")
+    parser.add_argument("--eyelids", default="actor", help="the warper's eyelids property (paper: the shape transfer's lids)")
     args = parser.parse_args()
     source, target = VIDEOS / args.source, VIDEOS / args.target
     if not target.is_file():
@@ -64,13 +65,13 @@ def main() -> int:
                         f"! clusterer window=15 ! matcher source={source} ! listsink", timeout=3600)["out"]
     runs = []
     for _ in range(args.repeat):
-        warp_s, warped = timed(Warper(Warper.Props(source=str(source), glasses=args.glasses, lips=args.lips)), matched)
+        warp_s, warped = timed(Warper(Warper.Props(source=str(source), glasses=args.glasses, lips=args.lips, eyelids=args.eyelids)), matched)
         blend_s, _ = timed(Blender(), warped)
         runs.append((warp_s + blend_s, warp_s, blend_s))
     total, warp_s, blend_s = min(runs)
     sizes = [np.ptp(f.meta["landmarks"][:, 0]) for f in matched if f.meta.get("landmarks") is not None]
     print(f"{args.source} onto {args.target}, {len(matched)} frames {matched[0].image.shape[1]}x{matched[0].image.shape[0]}, "
-          f"face width (landmarks) median {np.median(sizes):.0f} px, glasses={args.glasses}, lips={args.lips}, one thread:")
+          f"face width (landmarks) median {np.median(sizes):.0f} px, glasses={args.glasses}, lips={args.lips}, eyelids={args.eyelids}, one thread:")
     print(f"  warper {1e3 * warp_s:.2f} ms/frame, blender {1e3 * blend_s:.2f} ms/frame, together {1e3 * total:.2f} (target <= 10; best of {args.repeat}, "
           f"worst {1e3 * max(runs)[0]:.2f})")
     return 0 if total <= 0.010 else 1

@@ -26,6 +26,7 @@ params:
   seam: {default: skin, help: "warper: the replaced region: skin (every feature of both faces, bounded in skin) or paper (the user's feature hull within the actor's; docs/transfer.md)"}
   glasses: {default: auto, help: "warper, seam=skin: auto keeps the actor's glasses rims on top of the new face where the faces of a track are found to wear them; keep: on every frame; ignore: not looked for (docs/transfer.md)"}
   lips: {default: actor, help: "warper: actor: the inner lips open as far as the actor's and close where they close; paper: the shape transfer's gap (docs/transfer.md)"}
+  eyelids: {default: actor, help: "warper: actor: the eyes shut where the actor's shut, with the actor's lash line; paper: the shape transfer's lids (docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
 nodes:
@@ -34,7 +35,7 @@ nodes:
   feat: {type: features, db: "${db}", source: "${source}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", source: "${source}", report: "${report}", kappa: "${kappa}", regions: "${regions}", gaze: "${gaze}"}
-  warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}"}
+  warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}"}
   blend: {type: blender, blend: "${blend}", shading: "${shading}"}
   enc: {type: encoder, location: "${output}", crf: "${crf}", synthetic: true, watermark: "${watermark}"}
 links:

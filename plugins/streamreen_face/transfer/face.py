@@ -16,6 +16,7 @@ from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
 from .region import lifted_brows, replaced_region, shading_weights, skin_likelihoods
+from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
@@ -63,7 +64,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   sources: list[tuple[np.ndarray, np.ndarray, float]], reference: Reference,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
                   mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
-                  rims_before: float | None = None, lips: str = "paper", teeth_of: list[float] | None = None) -> tuple[np.ndarray, dict[str, Any]] | None:
+                  rims_before: float | None = None, lips: str = "paper", teeth_of: list[float] | None = None,
+                  eyelids: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -86,6 +88,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     reenacted inner lips take the actor's gap, closing where the actor's close
     (:mod:`.lips`); ``"paper"``: the shape transfer's. ``teeth_of``: :func:`.lips.teeth_shown`
     of each mouth source (of ``mouth_sources``, else ``sources``), if known.
+    ``eyelids="actor"``: the reenacted eyes shut where the actor's shut, with the actor's
+    lash line (:mod:`.lids`); ``"paper"``: the shape transfer's lids.
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
@@ -100,6 +104,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         raise ValueError(f"glasses must be one of {', '.join(GLASSES)}, found {glasses!r}")
     if lips not in LIPS:
         raise ValueError(f"lips must be one of {', '.join(LIPS)}, found {lips!r}")
+    if eyelids not in LIPS:
+        raise ValueError(f"eyelids must be one of {', '.join(LIPS)}, found {eyelids!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
@@ -110,6 +116,9 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         shown = teeth_of if teeth_of is not None else [teeth_shown(picture, pts) for pts, picture, _ in mouth_sources or sources]
         shut, teeth = closure(target), float(sum(b * t for (_, _, b), t in zip(mouth_sources or sources, shown)))
         reenacted = follow_actor(reenacted, target, teeth)
+    closures = eye_closures(target) if eyelids == "actor" else (0.0, 0.0)
+    if max(closures) > 0:
+        reenacted = shut_lids(reenacted, closures)
     dst = with_ring(reenacted, reference.ring_scale)
     triangles = reference.lipless if lips == "actor" else reference.triangles
     if seam == "paper":
@@ -151,6 +160,10 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
             crease = crease_factor(actor_lips, actor_reach & reach, reenacted - np.float32([lx0, ly0]), shut * teeth)
             if crease is not None:
                 region *= crease[..., None]
+    if max(closures) > 0:
+        lashes = lash_factor(warped(actor, image), raster.inside, reenacted - np.float32(raster.box[:2]), closures)
+        if lashes is not None:
+            texture *= lashes[..., None]
     texture = np.clip(texture + 0.5, 0, 255).astype(np.uint8)
     inside = cv2.erode(raster.inside.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
     x0, y0, x1, y1 = raster.box

@@ -72,13 +72,18 @@ def follow_actor(reenacted: np.ndarray, actor: np.ndarray, teeth: float = 1.0) -
     shut = closure(a)
     for up, low in LIP_PAIRS:
         own = (out[up].astype(np.float64) - out[low]) / 2
-        half = (a[up] - a[low]) / 2 * (1.0 - shut) + own * shut * (1.0 - teeth)
-        length = float(np.linalg.norm(half))
-        if length < MEET / 2:
-            half = np.array([0.0, -MEET / 2]) if length < 1e-12 else half * (MEET / 2 / length)
-        mid = (out[up].astype(np.float64) + out[low]) / 2
-        out[up], out[low] = mid + half, mid - half
+        set_gap(out, up, low, (a[up] - a[low]) / 2 * (1.0 - shut) + own * shut * (1.0 - teeth))
     return out
+
+
+def set_gap(points: np.ndarray, up: int, low: int, half: np.ndarray) -> None:
+    """Move ``points[up]`` and ``points[low]`` ((N, 2), in place) to their midpoint plus and
+    minus ``half`` (2,), at least MEET / 2 long, so that every triangle keeps an inverse."""
+    length = float(np.linalg.norm(half))
+    if length < MEET / 2:
+        half = np.array([0.0, -MEET / 2]) if length < 1e-12 else half * (MEET / 2 / length)
+    mid = (points[up].astype(np.float64) + points[low]) / 2
+    points[up], points[low] = mid + half, mid - half
 
 
 def _quantile(values: np.ndarray, q: float) -> float:
@@ -124,23 +129,33 @@ def onto_lips(source: np.ndarray, gap: float, pull: float = PULL) -> np.ndarray:
 
 def crease_factor(actor_lips: np.ndarray, reach: np.ndarray, reenacted: np.ndarray, shut: float) -> np.ndarray | None:
     """(h, w) float32 in (0, 1] multiplying the texture along the reenacted upper inner lip
-    (``reenacted`` (68, 2) in the box's pixels): the actor's crease, the luminance of
-    ``actor_lips`` (h, w, 3) (the actor's lips warped onto the reenacted shape, where
-    ``reach`` (h, w) bool) over its Gaussian surroundings within the lips, only where darker,
-    times ``shut``; None where ``shut`` is 0."""
+    (``reenacted`` (68, 2) in the box's pixels): the actor's crease (:func:`dark_line`
+    of ``actor_lips`` (h, w, 3), the actor's lips warped onto the reenacted shape, where
+    ``reach`` (h, w) bool), times ``shut``; None where ``shut`` is 0."""
     if shut <= 0 or not reach.any():
         return None
-    iod = float(inter_ocular(np.asarray(reenacted, np.float64)))
+    points = np.asarray(reenacted, np.float64)
+    return dark_line(actor_lips, reach, [points[list(CREASE)]], [shut], float(inter_ocular(points)))
+
+
+def dark_line(picture: np.ndarray, reach: np.ndarray, lines: list[np.ndarray], strengths: list[float], iod: float,
+              width: float = CREASE_WIDTH, scale: float = CREASE_SCALE) -> np.ndarray:
+    """(h, w) float32 in (0, 1]: the luminance of ``picture`` (h, w, 3) over its Gaussian
+    surroundings (``scale`` inter-ocular distances ``iod``, within ``reach`` (h, w) bool),
+    only where darker, in a band ``width`` inter-ocular distances wide along each polyline
+    of ``lines`` ((N, 2) in the picture's pixels), times its strength; 1 elsewhere."""
     weight = reach.astype(np.float32)
-    lum = (actor_lips.astype(np.float32).mean(-1) + 1.0) * weight
-    sigma = max(CREASE_SCALE * iod, 0.5)
+    lum = (picture.astype(np.float32).mean(-1) + 1.0) * weight
+    sigma = max(scale * iod, 0.5)
     around = cv2.GaussianBlur(lum, (0, 0), sigma) / np.maximum(cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6)
     ratio = np.where(reach, np.minimum(lum / np.maximum(around, 1e-6), 1.0), 1.0)
     band = np.zeros(lum.shape, np.float32)
-    line = np.round(np.asarray(reenacted, np.float64)[list(CREASE)] * 16).astype(np.int32)
-    cv2.polylines(band, [line], False, 1.0, max(1, round(CREASE_WIDTH * iod)), cv2.LINE_AA, 4)
-    band = cv2.GaussianBlur(band, (0, 0), max(CREASE_WIDTH * iod / 4, 0.5))
-    return (1.0 - shut * band * (1.0 - ratio)).astype(np.float32)
+    for line, strength in zip(lines, strengths):
+        if strength > 0:
+            corners = np.round(np.asarray(line, np.float64) * 16).astype(np.int32)
+            cv2.polylines(band, [corners], False, float(strength), max(1, round(width * iod)), cv2.LINE_AA, 4)
+    band = cv2.GaussianBlur(band, (0, 0), max(width * iod / 4, 0.5))
+    return (1.0 - band * (1.0 - ratio)).astype(np.float32)
 
 
 def lip_texture(sources: list[tuple[np.ndarray, np.ndarray, float]], reenacted: np.ndarray,

@@ -36,6 +36,7 @@ class WarperProps(DbProps):
     dissolve: int = prop(5, min=1, doc="frames over which a change of selection is spread at least: the paper's in-between interpolation averaged over that many frames (1: the paper's)")
     mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
     lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
+    eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
@@ -155,7 +156,8 @@ class Warper(DatabaseNode):
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
                              mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
                              glasses=p.glasses, rims_before=before, lips=p.lips,
-                             teeth_of=[self._teeth(mouth) for (_, mouth), _ in chosen] if p.lips == "actor" else None)
+                             teeth_of=[self._teeth(mouth) for (_, mouth), _ in chosen] if p.lips == "actor" else None,
+                             eyelids=p.eyelids)
         if done is None:
             return frame
         reenacted, transfer = done
