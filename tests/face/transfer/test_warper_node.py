@@ -90,3 +90,29 @@ def test_the_warper_averages_the_rim_evidence_over_a_track_and_starts_again_on_a
     out += warper.flush()
     warper.stop()
     assert seen == [None, 0.9, pytest.approx(0.82), None]
+
+
+@pytest.mark.parametrize("eyelids", ["actor", "paper"])
+def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch):
+    from streamreen_face.transfer.lids import LID_PAIRS, shut_lids
+
+    db = OneFrameDatabase(header={"reference_frame": 0, "size": [SIZE, SIZE]}, indices=np.array([0]),
+                          landmarks=scene.user[None], picture=scene.user_image)
+    monkeypatch.setattr(srcdb_nodes, "locate", lambda *args, **kwargs: ("user.srcdb", "key"))
+    monkeypatch.setattr(srcdb_nodes, "load_fresh", lambda *args, **kwargs: db)
+    shut = shut_lids(scene.actor, (1.0, 1.0))  # the actor's eyes closed
+    warper = Warper(WarperProps(source="user.mp4", seam="paper", eyelids=eyelids))
+    warper.start()
+    out = []
+    for t in range(3):
+        frame = Frame(scene.actor_image, t, t, Fraction(1, 30))
+        frame.meta.update(landmarks=shut, source_frame=0, selection={"center": t, "source_frame": 0})
+        out += warper.process(frame, "sink")
+    out += warper.flush()
+    warper.stop()
+    gaps = [np.linalg.norm(f.meta["reenacted_landmarks"][u] - f.meta["reenacted_landmarks"][low]) for f in out
+            for pairs in LID_PAIRS for u, low in pairs]
+    if eyelids == "actor":
+        assert max(gaps) < 0.01
+    else:
+        assert min(gaps) > 1.0  # a third of the user's open eye
