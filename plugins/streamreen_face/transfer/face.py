@@ -160,8 +160,9 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
             crease = crease_factor(actor_lips, actor_reach & reach, reenacted - np.float32([lx0, ly0]), shut * teeth)
             if crease is not None:
                 region *= crease[..., None]
+    actor_picture = warped(actor, image) if mouth_actor or max(closures) > 0 else None  # warped once for both uses
     if max(closures) > 0:
-        lashes = lash_factor(warped(actor, image), raster.inside, reenacted - np.float32(raster.box[:2]), closures)
+        lashes = lash_factor(actor_picture, raster.inside, reenacted - np.float32(raster.box[:2]), closures)
         if lashes is not None:
             texture *= lashes[..., None]
     texture = np.clip(texture + 0.5, 0, 255).astype(np.uint8)
@@ -181,7 +182,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                     "shade": shade, "scale": iod, "rims": evidence, "kept": kept}
     if mouth_actor:
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
-        transfer["interior"] = (alpha, np.clip(warped(actor, image) + 0.5, 0, 255).astype(np.uint8))
+        transfer["interior"] = (alpha, np.clip(actor_picture + 0.5, 0, 255).astype(np.uint8))
     return reenacted, transfer
 
 
