@@ -39,7 +39,10 @@ mouth_agree        share of frames with a face in both where target and output a
 eye_agree          the same for the eyes being closed: mean lid gap of both eyes
                    / inter-ocular < 0.045
 pop_rate           share of frame pairs where the output's mean absolute change inside the
-                   target's inner face exceeds the target's own by more than 12 grey levels
+                   target's inner face, with the motion taken out, exceeds the target's own by
+                   more than 12 grey levels: both previous frames are first carried onto the
+                   current one along the target's optical flow (DIS), so that a face that
+                   moves fast is not a pop, and a face that changes where it stands is
 mismatch           (self-reenactment, source and target the same file, with the matcher's
                    report) selections whose source frame lies outside their cluster (with
                    regions=split, each cluster's eyes and mouth selections)
@@ -358,6 +361,45 @@ def change(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
     return int(cv2.absdiff(a, b)[mask].sum(dtype=np.int64)) / (3 * count) if count else float("nan")
 
 
+def moved_changes(before: tuple[np.ndarray, np.ndarray], now: tuple[np.ndarray, np.ndarray], mask: np.ndarray,
+                  margin: int = 16, slack: int = 1) -> tuple[float, float]:
+    """The :func:`change` of the target and of the output from the frames ``before`` to the
+    frames ``now`` ((target, output), (H, W, 3) uint8 each) where (H, W) ``mask`` is set,
+    after both previous frames are carried onto the current one along the target's dense
+    optical flow (DIS, over the mask's box grown by ``margin`` px): what is left is change
+    that no motion of the actor's explains."""
+    ys, xs = np.nonzero(mask)
+    if not len(ys):
+        return float("nan"), float("nan")
+    h, w = mask.shape
+    y0, y1, x0, x1 = max(ys.min() - margin, 0), min(ys.max() + margin + 1, h), max(xs.min() - margin, 0), min(xs.max() + margin + 1, w)
+    box = (slice(y0, y1), slice(x0, x1))
+    grey = lambda im: cv2.cvtColor(np.ascontiguousarray(im[box]), cv2.COLOR_RGB2GRAY)  # noqa: E731
+    flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(grey(now[0]), grey(before[0]), None)
+    gx, gy = np.meshgrid(np.arange(x1 - x0, dtype=np.float32), np.arange(y1 - y0, dtype=np.float32))
+    carried = [cv2.remap(np.ascontiguousarray(im[box]), gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE) for im in before]
+    inside = mask[box]
+    return tuple(_nearest_change(c, im[box], inside, slack) for c, im in zip(carried, now))
+
+
+def _nearest_change(before: np.ndarray, now: np.ndarray, mask: np.ndarray, slack: int) -> float:
+    """Mean over (h, w) ``mask`` of each pixel's smallest absolute difference (the mean of its
+    three channels) between ``now`` (h, w, 3) uint8 and ``before`` shifted by up to ``slack``
+    px each way."""
+    if not mask.any():
+        return float("nan")
+    pad = cv2.copyMakeBorder(before, slack, slack, slack, slack, cv2.BORDER_REPLICATE).astype(np.int16)
+    h, w = mask.shape
+    now16 = now.astype(np.int16)
+    best = None
+    for dy in range(2 * slack + 1):
+        for dx in range(2 * slack + 1):
+            d = np.abs(pad[dy:dy + h, dx:dx + w] - now16).sum(-1)
+            best = d if best is None else np.minimum(best, d)
+    return float(best[mask].mean()) / 3
+
+
 def outside_error(target: np.ndarray, output: np.ndarray, target_lm: np.ndarray | None) -> float:
     """Mean squared error of two (H, W, 3) uint8 frames outside the target's dilated face hull
     (summed in integers: the whole frame, less the smaller inside)."""
@@ -451,6 +493,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     check_videos(source, target, output)
     # frame by frame, so that a long video is never held whole
     t_lm, o_lm, t_changes, o_changes, errors = [], [], [], [], []
+    t_moved, o_moved = [], []  # the changes with the actor's motion taken out
     replaced: list[tuple[bool, int]] = []  # per target frame with a face: touched, shot
     detail: list[float] = []  # per target frame with a face: show-through
     shot, thumb = 0, None
@@ -469,6 +512,9 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
             inner = inner_mask(tl, t_im.shape[:2])
             t_changes.append(change(before[0], t_im, inner))
             o_changes.append(change(before[1], o_im, inner))
+            moved = moved_changes(before, (t_im, o_im), inner)
+            t_moved.append(moved[0])
+            o_moved.append(moved[1])
         gray_thumb = thumbnail(shrink(cv2.cvtColor(t_im, cv2.COLOR_RGB2GRAY)))
         shot += scene_cut(thumb, gray_thumb, CUT_THRESHOLD)
         thumb = gray_thumb
@@ -513,7 +559,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         "face_switches": face_switches(replaced),
         "mouth_agree": state_agreement(t_lm, o_lm, mouth_open),
         "eye_agree": state_agreement(t_lm, o_lm, eyes_closed),
-        "pop_rate": pop_rate(t_changes, o_changes),
+        "pop_rate": pop_rate(t_moved, o_moved),
         "frames": n,
     }
     lengths = stated if all(stated) and stated[0] == stated[1] == n else [frame_count(target), frame_count(output)]

@@ -11,7 +11,7 @@ import streamreen_face.app.evaluate as evaluation
 from conftest import cut_short, run_cli
 from streamreen_face.app.commands import write_sheet
 from streamreen_face.app.evaluate import (change, decode, face_switches, detail_correlation, detail_zone, evaluate, expression_correlation, eyes_closed,
-                                          frames_at, hull, mismatch_rate, mouth_open, outside_error, outside_psnr, pop_rate, show_through,
+                                          frames_at, hull, mismatch_rate, mouth_open, moved_changes, outside_error, outside_psnr, pop_rate, show_through,
                                           source_match_rate, state_agreement, swap_rate, track, tracked)
 from streamreen_face.layout import inter_ocular
 from streamreen_face.app.sheet import face_crop, small_faces
@@ -283,6 +283,32 @@ def test_pop_rate_counts_changes_beyond_the_targets_by_12_levels():
     output = [1.0, 13.5, 20.0, 15.0, 50.0]
     assert pop_rate(target, output) == 0.25  # 12.5 over; 12.0 is not more than 12; NaN left out
     assert math.isnan(pop_rate([], []))
+
+
+def test_a_face_that_moves_fast_is_not_a_pop_and_one_that_changes_where_it_stands_is():
+    """The portrait moved 6 px and turned 3 degrees between two frames; the output is the same
+    face with twice the contrast, as a sharper user's face on the actor's moving head. The
+    plain change inside the face counts that as a pop (more than 12 grey levels over the
+    target's); with the motion taken out it is not. A dark patch over the eyes of the output,
+    on frames where nothing moves, is."""
+    image, points = portrait(), portrait_landmarks()
+    h, w = image.shape[:2]
+    turn = cv2.getRotationMatrix2D((w / 2, h / 2), 3.0, 1.0)
+    turn[:, 2] += (6.0, 2.0)
+    moved = cv2.warpAffine(image, turn, (w, h), borderMode=cv2.BORDER_REFLECT)
+    moved_points = points @ turn[:, :2].T + turn[:, 2]
+    mask = hull(moved_points[17:68], (h, w))
+    contrast = lambda im: np.clip((im.astype(np.float32) - 128) * 2 + 128, 0, 255).astype(np.uint8)  # noqa: E731
+    before, now = (image, contrast(image)), (moved, contrast(moved))
+    plain = change(before[0], now[0], mask), change(before[1], now[1], mask)
+    assert plain[1] - plain[0] > 12
+    t_moved, o_moved = moved_changes(before, now, mask)
+    assert t_moved < 3 and o_moved - t_moved < 4
+    dark = contrast(image).copy()
+    eyes = hull(points[17:48], (h, w), grow=0.1, iod=float(inter_ocular(points)))
+    dark[eyes] //= 2
+    t_still, o_still = moved_changes((image, contrast(image)), (image, dark), hull(points[17:68], (h, w)))
+    assert t_still == 0 and o_still - t_still > 12
 
 
 def _texture(seed: int, shape=(120, 160)) -> np.ndarray:
