@@ -17,6 +17,7 @@ params:
   eyelids: {default: actor, help: "warper: actor: the eyes shut where the actor's shut, with the actor's lash line; paper: the shape transfer's lids (docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
+  sockets: {default: 0.5, help: "blender: this share of the user's finer shading around the eyes is exchanged for the actor's, so that dark sockets and rings do not come along whole; 0 = the user's own (not in the paper)"}
 nodes:
   tgt: {type: decoder, location: "${target}"}
   track: {type: tracker, person: "${person}", min_confidence: "${min_confidence}", detect_width: "${detect_width}"}
@@ -27,7 +28,7 @@ nodes:
   split: {type: tee}
   actor: {type: identity}
   chosen: {type: sourceview, source: "${source}"}
-  blend: {type: blender, blend: "${blend}", shading: "${shading}"}
+  blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}"}
   side: {type: sidebyside}
   enc: {type: encoder, location: "${output}", audio: false, synthetic: true}
 links:

@@ -15,6 +15,7 @@ from .poisson import blend_box, solve_box
 
 
 COARSE_SIGMA = 3.0  # px: wider Gaussians run on a picture scaled down to give them this width
+SOCKET_SCALE = 0.08  # inter-ocular distances: the low-pass of the eye sockets' shading (a ring under an eye is about 0.1 tall)
 
 
 def coarse_size(shape: tuple[int, ...], sigma: float) -> tuple[int, int] | None:
@@ -84,7 +85,7 @@ BLENDS = ("poisson", "multiband")
 
 
 def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0, color_space: str = "perceptual",
-              shading: float = 0.5, weight: float = 1.0, blend: str = "poisson") -> np.ndarray:
+              shading: float = 0.5, weight: float = 1.0, blend: str = "poisson", sockets: float = 0.5) -> np.ndarray:
     """The target ``image`` (H, W, 3) uint8 with the warped face of ``transfer`` blended in,
     its alpha times ``weight`` (0..1: a face fading in or out).
 
@@ -109,6 +110,13 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     that are not skin, hair or glasses where the seam touches them, are filled from the skin
     around them), so that no dark feature enters the face as the membrane. The feather then
     runs inward only, so the filled values never show.
+
+    A transfer that also carries ``sockets`` ((h, w) float32 each: the eye-socket zone of
+    :func:`.region.socket_zone` and the user's pixels outside its feature hulls, whatever
+    their colour) has the share ``sockets`` (0..1) of the user's finer shading inside that
+    zone, a low-pass of SOCKET_SCALE inter-ocular distances over those pixels, exchanged
+    for the actor's over the actor's skin, so that the user's dark sockets and rings do not
+    come along whole.
     """
     if blend not in BLENDS:
         raise ValueError(f"blend must be one of {', '.join(BLENDS)}, found {blend!r}")
@@ -158,8 +166,13 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
             actor_like &= skin_actor >= 0.1
             skin_actor, shade_actor, shade_user = skin_actor * actor_like, shade_actor * actor_like, shade_user * user_like
     if skin is not None and shading > 0:
-        sigma = max(shading * float(transfer["scale"]), 1.0)
-        guide = guide + smooth_within(fixed, shade_actor, sigma) - smooth_within(guide, shade_user, sigma)
+        guide = exchanged_shading(guide, fixed, shade_user, shade_actor, shading * float(transfer["scale"]))
+    if skin is not None and sockets > 0 and transfer.get("sockets") is not None:
+        zone, user_pixels = (boxed(x) for x in transfer["sockets"])
+        # the user's side counts every pixel off the features: a shadowed socket is not
+        # skin-coloured, and it is what must go
+        guide = exchanged_shading(guide, fixed, user_pixels, shade_actor * skin_actor, SOCKET_SCALE * float(transfer["scale"]),
+                                  min(sockets, 1.0) * zone)
     if blend == "poisson":
         if skin is not None:
             # the membrane is the actor-minus-user difference on the ring just outside the
@@ -194,6 +207,15 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     result = image.copy()
     result[region] = mixed
     return result
+
+
+def exchanged_shading(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor: np.ndarray, sigma: float,
+                      zone: np.ndarray | None = None) -> np.ndarray:
+    """(h, w, C) float32: the user's ``guide`` (h, w, C) with its low-pass of ``sigma`` px over
+    the pixels ``user`` (h, w) float32 trusts taken away and the actor's ``fixed`` low-pass
+    over ``actor`` put in its place, times ``zone`` (h, w) float32 in [0, 1] where given."""
+    change = smooth_within(fixed, actor, max(sigma, 1.0)) - smooth_within(guide, user, max(sigma, 1.0))
+    return guide + (change if zone is None else zone[..., None] * change)
 
 
 def _skin_filled(fixed: np.ndarray, fill: np.ndarray, skin: np.ndarray, iod: float) -> np.ndarray:

@@ -175,6 +175,7 @@ class Warper(DatabaseNode):
 class BlenderProps:
     feather: float = prop(9.0, min=0, doc="standard deviation in pixels of the Gaussian that blends the seam's boundary pixels (paper: 9)")
     shading: float = prop(0.5, min=0, max=2, doc="the user's coarse shading (a low-pass over the skin of this many inter-ocular distances) is exchanged for the actor's; 0: the user's own (paper)")
+    sockets: float = prop(0.5, min=0, max=1, doc="with seam=skin, this share of the user's finer shading around the eyes (a low-pass of 0.08 inter-ocular distances, within 0.3 of them of each eye) is exchanged for the actor's, so that the user's dark sockets and rings do not come along whole; 0: the user's own (not in the paper)")
     color_space: str = prop("perceptual", choices=("perceptual", "rgb"), doc="where the blending runs: the Chong et al. 2008 space (paper) or plain RGB")
     blend: str = prop("poisson", choices=BLENDS, doc="poisson: the paper's Poisson blend; multiband: the user's face moved to the actor's skin colour statistics, then a Laplacian-pyramid blend (not in the paper)")
 
@@ -205,7 +206,7 @@ class Blender(Node):
             return frame
         self._blended += 1
         p = self.props
-        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend)
+        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend, p.sockets)
         return frame.replace(image=lay_interior(blended, transfer))
 
     def flush(self) -> None:

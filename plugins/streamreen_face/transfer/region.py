@@ -147,6 +147,14 @@ def shading_weights(image: np.ndarray, points: np.ndarray, chroma: np.ndarray | 
     return chroma * (1 - feature_mask(points, image.shape[:2], grow=0.04))
 
 
+def socket_zone(points: np.ndarray, shape: tuple[int, int], inner: float = 0.12, outer: float = 0.3) -> np.ndarray:
+    """(h, w) float32 in [0, 1]: the eye sockets of the face at (68, 2) ``points``: 1 within
+    ``inner`` inter-ocular distances of either eye's hull, fading linearly to 0 at ``outer``."""
+    eyes = polygon_mask(points[RIGHT_EYE], shape) | polygon_mask(points[LEFT_EYE], shape)
+    far = cv2.distanceTransform((eyes == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5) / float(inter_ocular(points))
+    return np.clip((outer - far) / (outer - inner), 0, 1).astype(np.float32)
+
+
 def _dark_features(points: np.ndarray, shape: tuple[int, int], eyes: float, brows: float, lips: float) -> np.ndarray:
     """(h, w) uint8: the features that are not skin-coloured (brows lifted 0.3 inter-ocular
     distances, eyes, lips, nostrils), each grown by its own share of them."""

@@ -14,10 +14,11 @@ def test_there_are_reenactment_pipelines():
 
 
 @pytest.mark.parametrize("path", REENACTING, ids=lambda p: p.name)
-def test_blend_seam_and_shading_are_parameters(path):
+def test_blend_seam_shading_and_sockets_are_parameters(path):
     spec = yaml.safe_load(path.read_text())
-    for name in ("blend", "seam", "shading"):
+    for name in ("blend", "seam", "shading", "sockets"):
         assert spec["params"][name].get("help"), f"{path.name}: no help for {name}"
     nodes = {n["type"]: n for n in spec["nodes"].values()}
     assert nodes["blender"]["blend"] == "${blend}" and nodes["blender"]["shading"] == "${shading}"
+    assert nodes["blender"]["sockets"] == "${sockets}"
     assert nodes["warper"]["seam"] == "${seam}"

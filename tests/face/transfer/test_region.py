@@ -8,8 +8,8 @@ import pytest
 
 from streamreen_face.layout import LEFT_EYE, RIGHT_EYE, inter_ocular
 from streamreen_face.transfer.composite import composite, gaussian_blur, smooth_within
-from streamreen_face.transfer.region import (closed_path, core_mask, foreign, grown, lifted_brows, outline_mask, shrunk,
-                                             replaced_region, shading_weights, skin_likelihood)
+from streamreen_face.transfer.region import (closed_path, core_mask, feature_mask, foreign, grown, lifted_brows, outline_mask,
+                                             polygon_mask, shrunk, replaced_region, shading_weights, skin_likelihood, socket_zone)
 
 from ..synthetic import portrait, portrait_landmarks
 
@@ -132,6 +132,52 @@ def test_shading_exchange_removes_the_users_dark_sockets():
     assert grey(actor) - kept > 15, "with the user's own shading the sockets come out dark"
     assert kept < coarse < fine < grey(actor)
     assert grey(actor) - fine < 0.75 * (grey(actor) - kept)
+
+
+def test_the_socket_zone_holds_the_eyes_and_fades_out_by_a_third_of_their_distance():
+    _, points = box_of_face()
+    iod = float(inter_ocular(points))
+    zone = socket_zone(points, (328, 252))
+    assert zone.dtype == np.float32 and zone.shape == (328, 252) and 0 <= zone.min() and zone.max() <= 1
+    for eye in (RIGHT_EYE, LEFT_EYE):
+        x, y = np.round(points[eye].mean(0)).astype(int)
+        bottom = int(np.ceil(points[eye][:, 1].max()))  # the lower lid's lowest point
+        assert zone[y, x] == 1 and zone[bottom + round(0.1 * iod), x] == 1  # the eye and the skin just under it
+        below = [zone[bottom + round(k * iod), x] for k in (0.15, 0.2, 0.25)]  # fading with the distance
+        assert 1 > below[0] > below[1] > below[2] > 0
+        assert zone[bottom + round(0.32 * iod), x] == 0
+    mouth = np.round(points[48:68].mean(0)).astype(int)
+    assert zone[mouth[1], mouth[0]] == 0
+
+
+def test_socket_exchange_removes_the_users_rings_round_the_eyes_and_keeps_the_eyes():
+    """A user with dark rings round the eyes (the skin 40% darker, a blurred ellipse of
+    0.4 by 0.3 inter-ocular distances): exchanging the finer shading of the socket zone
+    takes away more than half of the ring's darkness that the coarse exchange leaves; the
+    eyes keep their contrast and nothing changes away from the zone; half of it takes away
+    less."""
+    actor, points = box_of_face()
+    iod, shape = float(inter_ocular(points)), actor.shape[:2]
+    ring = np.zeros(shape, np.float32)
+    for eye in (RIGHT_EYE, LEFT_EYE):
+        cv2.ellipse(ring, tuple(np.round(points[eye].mean(0)).astype(int)), (int(0.4 * iod), int(0.3 * iod)), 0, 0, 360, 1.0, -1)
+    ring = cv2.GaussianBlur(ring, (0, 0), 0.1 * iod)
+    user = np.clip(actor * (1 - 0.4 * ring)[..., None], 0, 255).astype(np.uint8)
+    seam = replaced_region(actor, user, np.ones(shape, bool), points, points)
+    transfer = {"box": (0, 0, shape[1], shape[0]), "image": user, "seam": seam,
+                "skin": (skin_likelihood(user, points), skin_likelihood(actor, points)),
+                "shade": (shading_weights(user, points), shading_weights(actor, points)), "scale": iod,
+                "sockets": (socket_zone(points, shape), (1 - feature_mask(points, shape, grow=0.04)).astype(np.float32))}
+    grey = lambda im: cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).astype(float)  # noqa: E731
+    skin_ring = (ring > 0.5) & (feature_mask(points, shape, grow=0.04) == 0)
+    eyes = (polygon_mask(points[RIGHT_EYE], shape) | polygon_mask(points[LEFT_EYE], shape)) > 0
+    without, half, with_sockets = (composite(actor, transfer, sockets=share) for share in (0.0, 0.5, 1.0))
+    left = [grey(actor)[skin_ring].mean() - grey(out)[skin_ring].mean() for out in (without, half, with_sockets)]
+    assert left[0] > 20, "the coarse exchange alone leaves the rings dark"
+    assert left[2] < 0.5 * left[0] and left[2] < left[1] < left[0]
+    assert grey(with_sockets)[eyes].std() >= 0.9 * grey(without)[eyes].std()
+    away = (socket_zone(points, shape) == 0) & (seam > 0)
+    assert np.abs(grey(with_sockets) - grey(without))[away].max() <= 1  # the colour space's rounding
 
 
 def test_growing_and_shrinking_match_a_disc_and_cost_the_same_at_any_radius():

@@ -116,3 +116,17 @@ def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch)
         assert max(gaps) < 0.01
     else:
         assert min(gaps) > 1.0  # a third of the user's open eye
+
+
+@pytest.mark.parametrize("sockets", [0.0, 0.7])
+def test_the_blender_hands_its_socket_scale_on(sockets, monkeypatch):
+    from streamreen_face.transfer import nodes as transfer_nodes
+
+    seen = []
+    monkeypatch.setattr(transfer_nodes, "composite", lambda image, transfer, *args: seen.append(args) or image)
+    blender = Blender(BlenderProps(sockets=sockets))
+    blender.start()
+    frame = Frame(np.zeros((8, 8, 3), np.uint8), 0, 0, Fraction(1, 30))
+    frame.meta["transfer"] = {"seam": np.ones((8, 8), np.uint8)}
+    blender.process(frame, "sink")
+    assert len(seen) == 1 and seen[0][-1] == sockets
