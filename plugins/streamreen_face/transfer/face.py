@@ -15,7 +15,7 @@ import numpy as np
 from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
-from .region import feature_mask, lifted_brows, replaced_region, shading_weights, skin_likelihoods, socket_zone
+from .region import eye_lines, feature_mask, lifted_brows, replaced_region, shading_weights, skin_likelihoods, socket_zone
 from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
@@ -180,7 +180,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                                                          min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0, rims)
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
                     "shade": shade, "scale": iod, "rims": evidence, "kept": kept,
-                    "sockets": (socket_zone(user, mask.shape), (1 - feature_mask(user, mask.shape, grow=0.04)) * inside)}
+                    "sockets": (socket_zone(user, mask.shape), (1 - feature_mask(user, mask.shape, grow=0.04)) * inside),
+                    "eye_lines": eye_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_box)}
     if mouth_actor:
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
         transfer["interior"] = (alpha, np.clip(actor_picture + 0.5, 0, 255).astype(np.uint8))

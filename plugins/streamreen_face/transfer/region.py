@@ -155,6 +155,29 @@ def socket_zone(points: np.ndarray, shape: tuple[int, int], inner: float = 0.12,
     return np.clip((outer - far) / (outer - inner), 0, 1).astype(np.float32)
 
 
+def eye_lines(grey: np.ndarray, points: np.ndarray, *, reach: float = 0.4, contrast: float = 20.0) -> np.ndarray:
+    """(h, w) bool: the dark lines that grow out of the eyes of the face at (68, 2) ``points``
+    in ``grey`` (h, w) uint8: lashes, eyeliner and its wings. A line is a pixel at least
+    ``contrast`` grey levels darker than its surroundings within 0.08 inter-ocular distances
+    (a morphological black-hat); those within ``reach`` of them of an eye's outer corner
+    count when they join that eye (within 0.06 of its hull). Broad dark areas such as hair
+    are not lines, and a line that does not join an eye (a strand, a crease) is left out.
+    The eyes' own hulls are not in it."""
+    h, w = grey.shape
+    iod = float(inter_ocular(points))
+    size = max(3, int(round(0.08 * iod)) | 1)
+    lines = cv2.morphologyEx(grey, cv2.MORPH_BLACKHAT, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))) > contrast
+    found = np.zeros((h, w), bool)
+    for eye, corner in ((RIGHT_EYE, 36), (LEFT_EYE, 45)):
+        near = np.zeros((h, w), np.uint8)
+        cv2.circle(near, tuple(int(v) for v in np.round(points[corner])), int(reach * iod), 1, -1)
+        hull = polygon_mask(points[eye], (h, w))
+        count, labels = cv2.connectedComponents((lines & (near > 0)).astype(np.uint8), connectivity=8)
+        joined = np.unique(labels[(grown(hull, 0.06 * iod) > 0) & (labels > 0)])
+        found |= np.isin(labels, joined[joined > 0]) & (hull == 0)
+    return found
+
+
 def _dark_features(points: np.ndarray, shape: tuple[int, int], eyes: float, brows: float, lips: float) -> np.ndarray:
     """(h, w) uint8: the features that are not skin-coloured (brows lifted 0.3 inter-ocular
     distances, eyes, lips, nostrils), each grown by its own share of them."""

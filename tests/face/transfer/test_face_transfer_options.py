@@ -59,7 +59,7 @@ def test_the_defaults_are_the_skin_seam_without_the_actors_mouth(scene: Scene) -
     shape, transfer = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65)
     shape_skin, skin = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "skin",
                                      mouth_actor=False)
-    assert set(transfer) == {"box", "image", "seam", "skin", "shade", "scale", "rims", "kept", "sockets"} == set(skin)
+    assert set(transfer) == {"box", "image", "seam", "skin", "shade", "scale", "rims", "kept", "sockets", "eye_lines"} == set(skin)
     assert transfer["kept"] is None and 0 <= transfer["rims"] < 0.45
     np.testing.assert_array_equal(shape, shape_skin)
     assert transfer["box"] == skin["box"] and transfer["scale"] == pytest.approx(float(inter_ocular(scene.actor)))

@@ -8,7 +8,7 @@ import pytest
 
 from streamreen_face.layout import LEFT_EYE, RIGHT_EYE, inter_ocular
 from streamreen_face.transfer.composite import composite, gaussian_blur, smooth_within
-from streamreen_face.transfer.region import (closed_path, core_mask, feature_mask, foreign, grown, lifted_brows, outline_mask,
+from streamreen_face.transfer.region import (closed_path, core_mask, eye_lines, feature_mask, foreign, grown, lifted_brows, outline_mask,
                                              polygon_mask, shrunk, replaced_region, shading_weights, skin_likelihood, socket_zone)
 
 from ..synthetic import portrait, portrait_landmarks
@@ -98,12 +98,19 @@ def test_eyeliner_wings_and_raised_brows_are_the_faces_own():
 
 
 def test_composite_with_skin_of_identical_pictures_returns_the_picture():
+    """With everything the warper hands on for the skin seam: shading, the eye sockets and
+    the lines at the eyes (the sockets' exchange at the default half: the user's side
+    counts every pixel off the features, the actor's only skin, so it moves the picture
+    by up to 4 grey levels here)."""
     image, points = box_of_face()
-    seam = replaced_region(image, image, np.ones(image.shape[:2], bool), points, points)
+    shape = image.shape[:2]
+    seam = replaced_region(image, image, np.ones(shape, bool), points, points)
     skin = (skin_likelihood(image, points), skin_likelihood(image, points))
     shade = (shading_weights(image, points), shading_weights(image, points))
-    transfer = {"box": (0, 0, image.shape[1], image.shape[0]), "image": image.copy(), "seam": seam, "skin": skin,
-                "shade": shade, "scale": float(inter_ocular(points))}
+    transfer = {"box": (0, 0, shape[1], shape[0]), "image": image.copy(), "seam": seam, "skin": skin,
+                "shade": shade, "scale": float(inter_ocular(points)),
+                "sockets": (socket_zone(points, shape), (1 - feature_mask(points, shape, grow=0.04)).astype(np.float32)),
+                "eye_lines": eye_lines(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), points)}
     out = composite(image, transfer)
     assert np.abs(out.astype(int) - image.astype(int)).max() <= 4  # the colour space's rounding
 
@@ -132,6 +139,30 @@ def test_shading_exchange_removes_the_users_dark_sockets():
     assert grey(actor) - kept > 15, "with the user's own shading the sockets come out dark"
     assert kept < coarse < fine < grey(actor)
     assert grey(actor) - fine < 0.75 * (grey(actor) - kept)
+
+
+def test_eye_lines_are_the_wings_and_lashes_that_join_an_eye_not_hair_or_strands():
+    """The actor with eyeliner wings drawn from the eyes' outer corners, a broad dark patch
+    of hair at one temple and a thin dark strand that joins no eye, below the other: the
+    wings are found, the hair and the strand are not."""
+    actor, points, marks = actor_with_marks()
+    iod = float(inter_ocular(points))
+    wings = marks.copy()
+    for brow in (np.arange(17, 22), np.arange(22, 27)):  # the brows of the marks are not wings
+        wings &= ~(grown(polygon_mask(np.vstack([points[brow], lifted_brows(points, 0.3)[brow - 17]]), marks.shape), 0.05 * iod) > 0)
+    hair = np.zeros(marks.shape, np.uint8)
+    corner = points[36] + np.float32([-0.3 * iod, -0.15 * iod])
+    cv2.circle(hair, tuple(int(v) for v in np.round(corner)), int(0.12 * iod), 1, -1)
+    strand = np.zeros(marks.shape, np.uint8)
+    start = points[45] + np.float32([-0.05 * iod, 0.25 * iod])
+    cv2.line(strand, tuple(int(v) for v in np.round(start)), tuple(int(v) for v in np.round(start + [0.25 * iod, 0.0])), 1, 2)
+    actor[(hair > 0) | (strand > 0)] = DARK
+    found = eye_lines(cv2.cvtColor(actor, cv2.COLOR_RGB2GRAY), points)
+    assert wings.sum() > 20 and found[wings].mean() > 0.8
+    assert found[cv2.erode(hair, np.ones((5, 5), np.uint8)) > 0].mean() < 0.05
+    assert not found[strand > 0].any()
+    eyes = (polygon_mask(points[RIGHT_EYE], marks.shape) | polygon_mask(points[LEFT_EYE], marks.shape)) > 0
+    assert not found[eyes].any()
 
 
 def test_the_socket_zone_holds_the_eyes_and_fades_out_by_a_third_of_their_distance():
@@ -268,3 +299,29 @@ def test_a_low_pass_over_the_skin_worked_out_scaled_down_matches_the_full_size_o
     assert np.abs(out - reference)[skin].max() < 0.01 * 255
     at = skin & (np.arange(image.shape[1])[None, :] % 7 == 0)
     assert np.array_equal(smooth_within(values, weights, sigma, at=at), out[at])
+
+
+def test_wings_inside_the_feather_are_replaced_whole():
+    """A seam that ends 6 px past the actor's eyeliner wings' tips, as where the face's
+    outline stops it: the 9 px feather alone lets the wings' tips through; with the lines at
+    the eyes handed on, the result where the wings were is within 25 grey levels of the
+    result on the actor without them on 95% of their pixels."""
+    actor, points, marks = actor_with_marks()
+    clean = box_of_face()[0]
+    user = user_picture(clean)
+    iod, shape = float(inter_ocular(points)), actor.shape[:2]
+    wings = marks & (np.abs(np.arange(shape[0])[:, None] - points[36:48, 1].mean()) < 0.2 * iod)
+    xs = np.nonzero(wings)[1]
+    seam = replaced_region(actor, user, np.ones(shape, bool), points, points)
+    seam[:, : xs.min() - 6] = 0
+    seam[:, xs.max() + 7:] = 0
+    transfer = {"box": (0, 0, shape[1], shape[0]), "image": user, "seam": seam,
+                "skin": (skin_likelihood(user, points), skin_likelihood(actor, points)),
+                "shade": (shading_weights(user, points), shading_weights(actor, points)), "scale": iod}
+    without_marks = composite(clean, dict(transfer, skin=(transfer["skin"][0], skin_likelihood(clean, points)),
+                                          shade=(transfer["shade"][0], shading_weights(clean, points))))
+    lines = eye_lines(cv2.cvtColor(actor, cv2.COLOR_RGB2GRAY), points)
+    trace = [np.abs(composite(actor, t).astype(int) - without_marks.astype(int)).max(2)[wings]
+             for t in (transfer, dict(transfer, eye_lines=lines))]
+    assert np.percentile(trace[0], 95) > 60, "the feather lets the wings' tips through"
+    assert np.percentile(trace[1], 95) <= 25, f"the wings show through by {np.percentile(trace[1], 95)} grey levels"
