@@ -166,15 +166,23 @@ def eye_lines(grey: np.ndarray, points: np.ndarray, *, reach: float = 0.4, contr
     h, w = grey.shape
     iod = float(inter_ocular(points))
     size = max(3, int(round(0.08 * iod)) | 1)
-    lines = cv2.morphologyEx(grey, cv2.MORPH_BLACKHAT, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))) > contrast
+    ellipse = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    radius = int(reach * iod)
     found = np.zeros((h, w), bool)
     for eye, corner in ((RIGHT_EYE, 36), (LEFT_EYE, 45)):
-        near = np.zeros((h, w), np.uint8)
-        cv2.circle(near, tuple(int(v) for v in np.round(points[corner])), int(reach * iod), 1, -1)
-        hull = polygon_mask(points[eye], (h, w))
+        cx, cy = (int(v) for v in np.round(points[corner]))
+        # only the disc around the corner is looked at: its box, with room for the black-hat
+        x0, y0, x1, y1 = max(cx - radius - size, 0), max(cy - radius - size, 0), min(cx + radius + size + 1, w), min(cy + radius + size + 1, h)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        box = (slice(y0, y1), slice(x0, x1))
+        lines = cv2.morphologyEx(np.ascontiguousarray(grey[box]), cv2.MORPH_BLACKHAT, ellipse) > contrast
+        near = np.zeros(lines.shape, np.uint8)
+        cv2.circle(near, (cx - x0, cy - y0), radius, 1, -1)
+        hull = polygon_mask(points[eye] - np.float32([x0, y0]), lines.shape)
         count, labels = cv2.connectedComponents((lines & (near > 0)).astype(np.uint8), connectivity=8)
         joined = np.unique(labels[(grown(hull, 0.06 * iod) > 0) & (labels > 0)])
-        found |= np.isin(labels, joined[joined > 0]) & (hull == 0)
+        found[box] |= np.isin(labels, joined[joined > 0]) & (hull == 0)
     return found
 
 
