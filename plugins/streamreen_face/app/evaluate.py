@@ -67,6 +67,7 @@ from streamreen import MediaError, media_error
 from streamreen_io import open_input, upright
 
 from ..layout import expression_measures, inter_ocular, jitter
+from ..track.flow import FlowField
 from ..track.tracking import TrackingParams, scene_cut, shrink, thumbnail
 from ..transfer.glasses import find_rims
 from ..transfer.region import skin_likelihood
@@ -362,12 +363,12 @@ def change(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
 
 
 def moved_changes(before: tuple[np.ndarray, np.ndarray], now: tuple[np.ndarray, np.ndarray], mask: np.ndarray,
-                  margin: int = 16, slack: int = 1) -> tuple[float, float]:
+                  margin: int = 16, slack: int = 1, field: FlowField | None = None) -> tuple[float, float]:
     """The :func:`change` of the target and of the output from the frames ``before`` to the
     frames ``now`` ((target, output), (H, W, 3) uint8 each) where (H, W) ``mask`` is set,
     after both previous frames are carried onto the current one along the target's dense
-    optical flow (DIS, over the mask's box grown by ``margin`` px): what is left is change
-    that no motion of the actor's explains."""
+    optical flow (``field``, DIS medium at full size when not given, over the mask's box
+    grown by ``margin`` px): what is left is change that no motion of the actor's explains."""
     ys, xs = np.nonzero(mask)
     if not len(ys):
         return float("nan"), float("nan")
@@ -375,7 +376,8 @@ def moved_changes(before: tuple[np.ndarray, np.ndarray], now: tuple[np.ndarray, 
     y0, y1, x0, x1 = max(ys.min() - margin, 0), min(ys.max() + margin + 1, h), max(xs.min() - margin, 0), min(xs.max() + margin + 1, w)
     box = (slice(y0, y1), slice(x0, x1))
     grey = lambda im: cv2.cvtColor(np.ascontiguousarray(im[box]), cv2.COLOR_RGB2GRAY)  # noqa: E731
-    flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(grey(now[0]), grey(before[0]), None)
+    field = field or FlowField("medium", size=0)
+    flow, _ = field.compute(grey(now[0]), grey(before[0]), (0, 0, x1 - x0, y1 - y0))
     gx, gy = np.meshgrid(np.arange(x1 - x0, dtype=np.float32), np.arange(y1 - y0, dtype=np.float32))
     carried = [cv2.remap(np.ascontiguousarray(im[box]), gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE) for im in before]
@@ -494,6 +496,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     # frame by frame, so that a long video is never held whole
     t_lm, o_lm, t_changes, o_changes, errors = [], [], [], [], []
     t_moved, o_moved = [], []  # the changes with the actor's motion taken out
+    field = FlowField("medium", size=0)
     replaced: list[tuple[bool, int]] = []  # per target frame with a face: touched, shot
     detail: list[float] = []  # per target frame with a face: show-through
     shot, thumb = 0, None
@@ -512,7 +515,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
             inner = inner_mask(tl, t_im.shape[:2])
             t_changes.append(change(before[0], t_im, inner))
             o_changes.append(change(before[1], o_im, inner))
-            moved = moved_changes(before, (t_im, o_im), inner)
+            moved = moved_changes(before, (t_im, o_im), inner, field=field)
             t_moved.append(moved[0])
             o_moved.append(moved[1])
         gray_thumb = thumbnail(shrink(cv2.cvtColor(t_im, cv2.COLOR_RGB2GRAY)))

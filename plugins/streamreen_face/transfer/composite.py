@@ -199,13 +199,14 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         solved_f = laplacian_blend(user, under, inward_masks(seam, widths), levels)
         alpha = seam.astype(np.float32)
     solved = perceptual_to_rgb8(solved_f) if perceptual else np.clip(solved_f + 0.5, 0, 255).astype(np.uint8)
-    if transfer.get("eye_lines") is not None:
+    lines = boxed(transfer["eye_lines"], bool) & seam if transfer.get("eye_lines") is not None else None
+    if lines is not None and lines.any():
         # the actor's lashes and eyeliner wings inside the seam are replaced whole, not
         # feathered: where the seam passes close to an eye's outer corner the feather would
         # let half a wing through; they fade in over the seam's last 4 px only
-        lines = cv2.dilate((boxed(transfer["eye_lines"], bool) & seam).astype(np.float32), np.ones((5, 5), np.uint8))
+        grown_lines = cv2.dilate(lines.astype(np.float32), np.ones((5, 5), np.uint8))
         edge = np.clip(cv2.distanceTransform(seam.astype(np.uint8), cv2.DIST_L2, 3) / 4.0, 0, 1)
-        alpha = np.maximum(alpha, cv2.GaussianBlur(lines, (0, 0), 1.5) * edge)
+        alpha = np.maximum(alpha, cv2.GaussianBlur(grown_lines, (0, 0), 1.5) * edge)
     if holes is not None:
         alpha *= _feathered(~(holes & seam), 1.0, inward=True)
     if weight < 1:

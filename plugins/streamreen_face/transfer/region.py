@@ -138,13 +138,21 @@ def skin_likelihoods(image: np.ndarray, points: np.ndarray, lightness: tuple[flo
     return likelihoods
 
 
-def shading_weights(image: np.ndarray, points: np.ndarray, chroma: np.ndarray | None = None) -> np.ndarray:
+def off_features(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(h, w) uint8 in {0, 1}: the pixels outside every feature's hull grown by 0.04
+    inter-ocular distances, of the face at (68, 2) ``points``."""
+    return 1 - feature_mask(points, shape, grow=0.04)
+
+
+def shading_weights(image: np.ndarray, points: np.ndarray, chroma: np.ndarray | None = None,
+                    outside: np.ndarray | None = None) -> np.ndarray:
     """(h, w) float32 in [0, 1]: the pixels whose low-pass is the face's coarse shading:
     skin by chroma (``chroma``: ``skin_likelihood(image, points, lightness=0)``, computed
-    here when not given; a shadowed socket is still skin), outside every feature's hull."""
+    here when not given; a shadowed socket is still skin), outside every feature's hull
+    (``outside``: :func:`off_features`, computed here when not given)."""
     if chroma is None:
         chroma = skin_likelihood(image, points, lightness=0)
-    return chroma * (1 - feature_mask(points, image.shape[:2], grow=0.04))
+    return chroma * (off_features(points, image.shape[:2]) if outside is None else outside)
 
 
 def socket_zone(points: np.ndarray, shape: tuple[int, int], inner: float = 0.12, outer: float = 0.3) -> np.ndarray:
