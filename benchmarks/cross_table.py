@@ -34,6 +34,7 @@ TARGETS = {"identity_transfer": (0.20, 1, 3), "expr_corr": (0.80, 1, 3), "jitter
            "mouth_agree": (0.95, 1, 3), "eye_agree": (0.95, 1, 3), "pop_rate": (0.005, -1, 3),
            "swap_rate": (0.95, 1, 3), "source_match_rate": (0.80, 1, 3), "touched_rate": (0.99, 1, 3),
            "show_through": (0.30, -1, 3)}  # show_through: under the naive paste's 0.28-0.40 (docs/results.md)
+SHOWN = ("skin_detail", "gaze_error")  # shown without a target: 1 and 0 are best, no threshold is known yet
 
 
 def meets(name: str, value: float) -> bool:
@@ -58,12 +59,13 @@ def run_pair(source: Path, target: Path, folder: Path, params: list[str]) -> dic
 
 def table(rows: list[tuple[str, dict]]) -> str:
     """The Markdown table of (pair, figures) rows, misses in italics, and a line of counts."""
-    lines = ["| source → target | " + " | ".join(TARGETS) + " |", "|---" * (len(TARGETS) + 1) + "|"]
+    lines = ["| source → target | " + " | ".join((*TARGETS, *SHOWN)) + " |", "|---" * (len(TARGETS) + len(SHOWN) + 1) + "|"]
     for pair, figures in rows:
         cells = []
         for name, (_, _, decimals) in TARGETS.items():
             text = f"{figures[name]:.{decimals}f}"
             cells.append(text if meets(name, figures[name]) else f"*{text}*")
+        cells += [f"{figures.get(name, float('nan')):.3f}" for name in SHOWN]
         lines.append(f"| {pair} | " + " | ".join(cells) + " |")
     counts = ", ".join(f"{name} {sum(meets(name, f[name]) for _, f in rows)}" for name in TARGETS)
     mean = float(np.nanmean([f["expr_corr"] for _, f in rows]))
@@ -97,7 +99,7 @@ def main() -> None:
         saved = args.out / f"{source.stem}_{target.stem}.eval.json"
         figures = json.loads(saved.read_text()) if args.reuse and saved.is_file() else run_pair(source, target, args.out, args.params)
         rows.append((f"{source.stem} → {target.stem}", figures))
-        print(f"{rows[-1][0]}: " + " ".join(f"{k} {rows[-1][1][k]:.3f}" for k in TARGETS), file=sys.stderr, flush=True)
+        print(f"{rows[-1][0]}: " + " ".join(f"{k} {rows[-1][1].get(k, float('nan')):.3f}" for k in (*TARGETS, *SHOWN)), file=sys.stderr, flush=True)
     print(table(rows))
     sys.exit(0 if all(meets(name, f[name]) for _, f in rows for name in TARGETS) else 1)
 

@@ -30,17 +30,19 @@ params:
   glasses: {default: auto, help: "warper, seam=skin: auto keeps the actor's glasses rims on top of the new face where the faces of a track are found to wear them; keep: on every frame; ignore: not looked for (docs/transfer.md)"}
   lips: {default: actor, help: "warper: actor: the inner lips open as far as the actor's and close where they close; paper: the shape transfer's gap (docs/transfer.md)"}
   eyelids: {default: actor, help: "warper: actor: the eyes shut where the actor's shut, with the actor's lash line; paper: the shape transfer's lids (docs/transfer.md)"}
+  irises: {default: actor, help: "warper: actor: the user's irises moved along each eye to where the actor's look; paper: where the selected frames' look (docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
   sockets: {default: 0.5, help: "blender: this share of the user's finer shading around the eyes is exchanged for the actor's, so that dark sockets and rings do not come along whole; 0 = the user's own (not in the paper)"}
+  detail: {default: 1.0, help: "blender: this share of the fine detail the user's face lacks against the actor's is given back (its own detail sharpened, then the actor's grain), so that a softer video does not read as waxy; 0 = the user's as it is (not in the paper)"}
 nodes:
   src: {type: decoder, location: "${input}", live: true, loop: "${loop}"}
   track: {type: tracker, mode: causal, detect_scale: "${detect_scale}", detect_width: "${detect_width}", person: "${person}", min_confidence: "${min_confidence}"}
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}", regions: "${regions}", gaze: "${gaze}"}
-  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}"}
-  blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}"}
+  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}", irises: "${irises}"}
+  blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}", detail: "${detail}"}
   rec: {type: encoder, location: "${output}", synthetic: true, watermark: "${watermark}"}
 links:
   - src -> track -> feat -> cluster -> match -> warp -> blend -> rec

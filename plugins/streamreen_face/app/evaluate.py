@@ -31,6 +31,12 @@ show_through       the actor's fine detail surviving in the output: per target f
                    does; the rims are kept on purpose); mean over frames. 1 when the
                    actor's brows, lashes and eyeliner are all still there, about 0 when
                    another face's detail replaced them (docs/results.md)
+skin_detail        the output's fine detail on the actor's skin against the target's: per
+                   target frame with a face, the root-mean-square of the grey picture less its
+                   Gaussian of SKIN_DETAIL_SIGMA px, output over target, over the inner face
+                   off its features (each feature's hull grown SKIN_ZONE_GROW inter-ocular
+                   distances); mean over frames. 1: the face is as sharp and grainy as the
+                   actor's; below 1 it reads as waxy or blurred, above 1 as oversharpened
 face_switches      times that flips between consecutive target frames with a face within a
                    shot (no scene cut between them, as the tracker sees cuts): the face
                    switching between the actor's and the user's
@@ -38,6 +44,11 @@ mouth_agree        share of frames with a face in both where target and output a
                    mouth being open: inner-lip gap (landmarks 62-66) / inter-ocular >= 0.06
 eye_agree          the same for the eyes being closed: mean lid gap of both eyes
                    / inter-ocular < 0.045
+gaze_error         how far the output's irises look from the target's: per frame with a face
+                   in both, the mean over the eyes found open in both of the difference of
+                   the iris positions along the eye (match/gaze.py: the darkest pixels inside
+                   the lids, relative to the middle of the corners, in eye widths); mean over
+                   frames. About 0.1 when the result looks ahead wherever the actor looks
 pop_rate           share of frame pairs where the output's mean absolute change inside the
                    target's inner face, with the motion taken out, exceeds the target's own by
                    more than 12 grey levels: both previous frames are first carried onto the
@@ -67,6 +78,7 @@ from streamreen import MediaError, media_error
 from streamreen_io import open_input, upright
 
 from ..layout import expression_measures, inter_ocular, jitter
+from ..match.gaze import iris_positions
 from ..track.flow import FlowField
 from ..track.tracking import TrackingParams, scene_cut, shrink, thumbnail
 from ..transfer.glasses import find_rims
@@ -82,6 +94,9 @@ POP_LEVELS = 12.0  # grey levels of inner-face change beyond the target's that m
 SAME_PERSON = 0.6  # embedding distance below which dlib calls two faces one person
 DETAIL_BAND = (1.0, 3.0)  # px: the sigmas of the difference of Gaussians (hairs, lashes, liner edges)
 DETAIL_GROW = 0.1  # inter-ocular distances around the brows and eyes: brow tops, lashes, liner tails
+SKIN_DETAIL_SIGMA = 4.0  # px: skin detail is the picture less its Gaussian of this width (grain, pores, fine lines)
+SKIN_ZONE_GROW = 0.1  # inter-ocular distances around each feature left out of the skin zone
+FEATURES = (slice(17, 22), slice(22, 27), slice(36, 42), slice(42, 48), slice(31, 36), slice(48, 60))  # brows, eyes, nostrils, lips
 
 
 def _decoded(container: Any) -> Iterator[Any]:
@@ -288,6 +303,15 @@ def state_agreement(target_lm, output_lm, state: Callable[[np.ndarray], bool]) -
     return sum(state(t) == state(o) for t, o in both) / len(both) if both else float("nan")
 
 
+def gaze_difference(target: np.ndarray, output: np.ndarray, target_lm: np.ndarray, output_lm: np.ndarray) -> float:
+    """The mean over the eyes with an iris position in both (H, W, 3) uint8 RGB frames of the
+    difference of the positions along the eye (eye widths); NaN where no eye has one."""
+    a = iris_positions(cv2.cvtColor(target, cv2.COLOR_RGB2GRAY), target_lm)[[0, 2]]
+    b = iris_positions(cv2.cvtColor(output, cv2.COLOR_RGB2GRAY), output_lm)[[0, 2]]
+    both = ~(np.isnan(a) | np.isnan(b))
+    return float(np.abs(a - b)[both].mean()) if both.any() else float("nan")
+
+
 def pop_rate(target_changes: list[float], output_changes: list[float], levels: float = POP_LEVELS) -> float:
     """Share of frame pairs whose output change exceeds the target's by more than ``levels``."""
     pairs = [(t, o) for t, o in zip(target_changes, output_changes) if not (math.isnan(t) or math.isnan(o))]
@@ -308,6 +332,35 @@ def detail_zone(lm: np.ndarray, shape: tuple[int, int], grow: float = DETAIL_GRO
     """(H, W) bool: the brows and eyes of (68, 2) landmarks (the hull of 17-26 and 36-47),
     grown ``grow`` inter-ocular distances."""
     return hull(np.concatenate([lm[17:27], lm[36:48]]), shape, grow=grow, iod=float(inter_ocular(lm)))
+
+
+def skin_zone(lm: np.ndarray, shape: tuple[int, int], grow: float = SKIN_ZONE_GROW) -> np.ndarray:
+    """(H, W) bool: the inner face of (68, 2) landmarks (:func:`inner_mask`) less the brows,
+    eyes, nostrils and lips, each hull grown ``grow`` inter-ocular distances."""
+    iod = float(inter_ocular(lm))
+    zone = inner_mask(lm, shape)
+    for part in FEATURES:
+        zone &= ~hull(lm[part], shape, grow=grow, iod=iod)
+    return zone
+
+
+def skin_detail(target: np.ndarray, output: np.ndarray, lm: np.ndarray) -> float:
+    """The root-mean-square fine detail (grey less its Gaussian of SKIN_DETAIL_SIGMA px) of the
+    (H, W, 3) uint8 RGB ``output`` over the ``target``'s, in the :func:`skin_zone` of the
+    target's (68, 2) landmarks ``lm``; NaN where the zone is empty or the target has none."""
+    zone = skin_zone(lm, target.shape[:2])
+    if not zone.any():
+        return float("nan")
+    x, y, w, h = cv2.boundingRect(zone.astype(np.uint8))
+    pad = int(3 * SKIN_DETAIL_SIGMA) + 1  # the Gaussian's reach: the box's edge does not show
+    y0, x0 = max(0, y - pad), max(0, x - pad)
+    box = (slice(y0, y + h + pad), slice(x0, x + w + pad))
+    energy = []
+    for picture in (target, output):
+        grey = cv2.cvtColor(np.ascontiguousarray(picture[box]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+        fine = (grey - cv2.GaussianBlur(grey, (0, 0), SKIN_DETAIL_SIGMA))[zone[box]]
+        energy.append(float(np.mean(fine * fine)))
+    return math.sqrt(energy[1] / energy[0]) if energy[0] > 1e-9 else float("nan")
 
 
 def band_pass(gray: np.ndarray, sigmas: tuple[float, float] = DETAIL_BAND) -> np.ndarray:
@@ -499,6 +552,8 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     field = FlowField("medium", size=0)
     replaced: list[tuple[bool, int]] = []  # per target frame with a face: touched, shot
     detail: list[float] = []  # per target frame with a face: show-through
+    skin: list[float] = []  # per target frame with a face: the output's skin detail over the target's
+    gaze: list[float] = []  # per frame with a face in both: the irises' difference along the eyes
     shot, thumb = 0, None
     before = None
     rim_track: tuple[int, float | None] = (-1, None)  # (shot, its running rim evidence)
@@ -526,6 +581,9 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
             rims, evidence = target_rims(t_im, tl, rim_track[1] if rim_track[0] == shot else None)
             rim_track = (shot, evidence)
             detail.append(show_through(t_im, o_im, tl, rims))
+            skin.append(skin_detail(t_im, o_im, tl))
+            if ol is not None:
+                gaze.append(gaze_difference(t_im, o_im, tl, ol))
         errors.append(outside_error(t_im, o_im, tl))
         t_lm.append(tl)
         o_lm.append(ol)
@@ -559,9 +617,11 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         "source_match_rate": source_match_rate(es, t_vectors, o_vectors),
         "touched_rate": (sum(r for r, _ in replaced) / len(replaced)) if replaced else float("nan"),
         "show_through": _mean(detail),
+        "skin_detail": _mean(skin),
         "face_switches": face_switches(replaced),
         "mouth_agree": state_agreement(t_lm, o_lm, mouth_open),
         "eye_agree": state_agreement(t_lm, o_lm, eyes_closed),
+        "gaze_error": _mean(gaze),
         "pop_rate": pop_rate(t_moved, o_moved),
         "frames": n,
     }

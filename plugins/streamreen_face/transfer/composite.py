@@ -16,6 +16,11 @@ from .poisson import blend_box, solve_box
 
 COARSE_SIGMA = 3.0  # px: wider Gaussians run on a picture scaled down to give them this width
 SOCKET_SCALE = 0.08  # inter-ocular distances: the low-pass of the eye sockets' shading (a ring under an eye is about 0.1 tall)
+DETAIL_SIGMAS = (0.0, 1.0, 2.0, 4.0)  # px: the Gaussians whose differences are the detail bands matched (grain, pores, edges)
+DETAIL_GAIN = 2.0  # the most the user's own detail in a band is scaled up or down (more would bring out its video's compression)
+DETAIL_GRAIN_BANDS = 2  # the finest bands whose remaining shortfall the actor's own detail makes up
+DETAIL_CLIP = 2.0  # the actor's detail is soft-clipped at this many of its spreads: a mole or a crease stands out of a grain
+MIN_MEASURED = 200  # px of clear skin on each side below which the detail is left as it is
 
 
 def coarse_size(shape: tuple[int, ...], sigma: float) -> tuple[int, int] | None:
@@ -85,7 +90,8 @@ BLENDS = ("poisson", "multiband")
 
 
 def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0, color_space: str = "perceptual",
-              shading: float = 0.5, weight: float = 1.0, blend: str = "poisson", sockets: float = 0.5) -> np.ndarray:
+              shading: float = 0.5, weight: float = 1.0, blend: str = "poisson", sockets: float = 0.5,
+              detail: float = 1.0) -> np.ndarray:
     """The target ``image`` (H, W, 3) uint8 with the warped face of ``transfer`` blended in,
     its alpha times ``weight`` (0..1: a face fading in or out).
 
@@ -173,6 +179,8 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         # skin-coloured, and it is what must go
         guide = exchanged_shading(guide, fixed, user_pixels, shade_actor * skin_actor, SOCKET_SCALE * float(transfer["scale"]),
                                   min(sockets, 1.0) * zone)
+    if skin is not None and detail > 0:
+        guide = matched_detail(guide, fixed, users * shade_user, actors * shade_actor, min(detail, 1.0))
     if blend == "poisson":
         if skin is not None:
             # the membrane is the actor-minus-user difference on the ring just outside the
@@ -224,6 +232,89 @@ def exchanged_shading(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, ac
     over ``actor`` put in its place, times ``zone`` (h, w) float32 in [0, 1] where given."""
     change = smooth_within(fixed, actor, max(sigma, 1.0)) - smooth_within(guide, user, max(sigma, 1.0))
     return guide + (change if zone is None else zone[..., None] * change)
+
+
+def detail_bands(x: np.ndarray, count: int = len(DETAIL_SIGMAS) - 1) -> list[np.ndarray]:
+    """The first ``count`` (h, w, C) float32 differences of ``x`` (h, w, C) blurred by
+    successive Gaussians of DETAIL_SIGMAS px (the first unblurred): its finest detail first."""
+    blurred, bands = x, []
+    for before, sigma in list(zip(DETAIL_SIGMAS[:-1], DETAIL_SIGMAS[1:]))[:count]:
+        wider = cv2.GaussianBlur(blurred, (0, 0), float(np.sqrt(sigma ** 2 - before ** 2)), borderType=cv2.BORDER_REFLECT)
+        bands.append(blurred - wider)
+        blurred = wider
+    return bands
+
+
+def detail_energy(detail: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(C,) float32: the mean square of ``detail`` (h, w, C) weighted by ``weights`` (h, w),
+    over every other row and column (a statistic: a quarter of the pixels tell it)."""
+    detail, weights = detail[::2, ::2], np.ascontiguousarray(weights[::2, ::2], np.float32)
+    flat = (detail * detail).reshape(-1, detail.shape[-1])
+    return (weights.reshape(1, -1) @ flat)[0] / max(float(weights.sum()), 1e-6)
+
+
+def matched_detail(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor: np.ndarray, share: float = 1.0) -> np.ndarray:
+    """(h, w, C) float32: the user's ``guide`` (h, w, C) given the fine detail of the actor's
+    ``fixed`` (h, w, C) picture.
+
+    A face from a softer or more compressed video than the actor's reads as waxy beside the
+    actor's neck and ears. For each band of :func:`detail_bands`, per channel, the energy over
+    the user's skin (``user`` (h, w) float32 weights) is compared with the actor's over the
+    actor's skin (``actor``), each where its skin is clear of anything else by three of the
+    widest band's sigma (a feature's edge has a halo in every band): the user's band is scaled to the actor's, by at most DETAIL_GAIN
+    up or down, over the whole face, so that its features get the actor's sharpness (a sharp
+    face on a soft picture is softened as a compositor would, to match the plate). What the
+    finest bands still lack on the result is made up from the actor's own detail there (on
+    its picture with what is not skin filled from the skin around it), soft-clipped at
+    DETAIL_CLIP of its spread so that no mole or crease comes along whole, on
+    the pixels both trust: the actor's camera grain and pores, moving with the actor's head as
+    the rest of the frame does. ``share`` (0..1) scales both steps."""
+    # a band's detail reaches past a feature's edge (a brow's halo): each side's energy is
+    # measured on its skin away from anything else, and the actor's detail is taken from
+    # its picture with what is not skin filled from the skin around it
+    measured_user, measured_actor = _clear_skin(user), _clear_skin(actor)
+    if measured_user.sum() < MIN_MEASURED or measured_actor.sum() < MIN_MEASURED:
+        return guide
+    actor_bands = detail_bands(_skin_only(fixed, actor))
+    e_actor = [detail_energy(d, measured_actor) for d in actor_bands]
+    out = guide.copy()
+    for d_user, e in zip(detail_bands(guide), e_actor):
+        # (a band that neither picture has is left alone)
+        gain = np.clip(np.sqrt((e + 1e-4) / (detail_energy(d_user, measured_user) + 1e-4)), 1 / DETAIL_GAIN, DETAIL_GAIN)
+        out += share * (gain.astype(np.float32) - 1) * d_user
+    # the bands overlap, so what the finest still lack is measured on the result
+    grain = np.zeros_like(guide)
+    for d_out, d_actor, e in zip(detail_bands(out, DETAIL_GRAIN_BANDS), actor_bands, e_actor):
+        missing = np.clip(1 - detail_energy(d_out, measured_user) / np.maximum(e, 1e-9), 0, 1)
+        limit = (DETAIL_CLIP * np.sqrt(e)).astype(np.float32)
+        grain += np.sqrt(share * missing).astype(np.float32) * limit * np.tanh(d_actor / np.maximum(limit, 1e-6))
+    both = cv2.GaussianBlur(np.minimum(user, actor).astype(np.float32), (0, 0), 1.0)
+    return out + both[..., None] * grain
+
+
+def _clear_skin(weights: np.ndarray) -> np.ndarray:
+    """(h, w) float32 in {0, 1}: where ``weights`` (h, w) are at least one half everywhere
+    within 3 of the widest detail band's sigma."""
+    reach = 2 * int(np.ceil(3 * DETAIL_SIGMAS[-1])) + 1
+    return cv2.erode((weights >= 0.5).astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (reach, reach)),
+                     borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(np.float32)
+
+
+def _skin_only(picture: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(h, w, C) float32: ``picture`` (h, w, C) with the pixels whose ``weights`` (h, w) are
+    under one half filled from those around them: a normalized convolution over the widest
+    detail band's sigma, worked out at half size (the fill has no detail to keep)."""
+    keep = weights >= 0.5
+    if keep.all() or not keep.any():
+        return picture
+    h, w = keep.shape
+    half = (max(1, w // 2), max(1, h // 2))
+    trust = cv2.resize((weights * keep).astype(np.float32), half, interpolation=cv2.INTER_AREA)
+    sums = cv2.resize(picture * (weights * keep)[..., None], half, interpolation=cv2.INTER_AREA).reshape(half[1], half[0], -1)
+    sigma = DETAIL_SIGMAS[-1] / 2
+    fill = cv2.GaussianBlur(sums, (0, 0), sigma).reshape(sums.shape) / np.maximum(cv2.GaussianBlur(trust, (0, 0), sigma), 1e-3)[..., None]
+    fill = cv2.resize(fill, (w, h), interpolation=cv2.INTER_LINEAR).reshape(picture.shape)
+    return np.where(keep[..., None], picture, fill)
 
 
 def _skin_filled(fixed: np.ndarray, fill: np.ndarray, skin: np.ndarray, iod: float) -> np.ndarray:

@@ -15,6 +15,7 @@ import numpy as np
 from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
+from .irises import follow_gaze
 from .region import eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
 from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
@@ -65,7 +66,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
                   mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
                   rims_before: float | None = None, lips: str = "paper", teeth_of: list[float] | None = None,
-                  eyelids: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
+                  eyelids: str = "paper", irises: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -89,7 +90,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     (:mod:`.lips`); ``"paper"``: the shape transfer's. ``teeth_of``: :func:`.lips.teeth_shown`
     of each mouth source (of ``mouth_sources``, else ``sources``), if known.
     ``eyelids="actor"``: the reenacted eyes shut where the actor's shut, with the actor's
-    lash line (:mod:`.lids`); ``"paper"``: the shape transfer's lids.
+    lash line (:mod:`.lids`); ``"paper"``: the shape transfer's lids. ``irises="actor"``: the
+    user's irises are moved along each eye to where the actor's look (:mod:`.irises`).
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
@@ -106,6 +108,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         raise ValueError(f"lips must be one of {', '.join(LIPS)}, found {lips!r}")
     if eyelids not in LIPS:
         raise ValueError(f"eyelids must be one of {', '.join(LIPS)}, found {eyelids!r}")
+    if irises not in LIPS:
+        raise ValueError(f"irises must be one of {', '.join(LIPS)}, found {irises!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
@@ -165,6 +169,10 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         lashes = lash_factor(actor_picture, raster.inside, reenacted - np.float32(raster.box[:2]), closures)
         if lashes is not None:
             texture *= lashes[..., None]
+    if irises == "actor":
+        x0, y0, x1, y1 = raster.box
+        origin = np.float32([x0, y0])
+        texture, _ = follow_gaze(texture, reenacted - origin, image[y0:y1, x0:x1], actor - origin, closures)
     texture = np.clip(texture + 0.5, 0, 255).astype(np.uint8)
     inside = cv2.erode(raster.inside.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
     x0, y0, x1, y1 = raster.box

@@ -37,6 +37,7 @@ class WarperProps(DbProps):
     mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
     lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
     eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
+    irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.15 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
@@ -157,7 +158,7 @@ class Warper(DatabaseNode):
                              mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
                              glasses=p.glasses, rims_before=before, lips=p.lips,
                              teeth_of=[self._teeth(mouth) for (_, mouth), _ in chosen] if p.lips == "actor" else None,
-                             eyelids=p.eyelids)
+                             eyelids=p.eyelids, irises=p.irises)
         if done is None:
             return frame
         reenacted, transfer = done
@@ -176,6 +177,7 @@ class BlenderProps:
     feather: float = prop(9.0, min=0, doc="standard deviation in pixels of the Gaussian that blends the seam's boundary pixels (paper: 9)")
     shading: float = prop(0.5, min=0, max=2, doc="the user's coarse shading (a low-pass over the skin of this many inter-ocular distances) is exchanged for the actor's; 0: the user's own (paper)")
     sockets: float = prop(0.5, min=0, max=1, doc="with seam=skin, this share of the user's finer shading around the eyes (a low-pass of 0.08 inter-ocular distances, within 0.3 of them of each eye) is exchanged for the actor's, so that the user's dark sockets and rings do not come along whole; 0: the user's own (not in the paper)")
+    detail: float = prop(1.0, min=0, max=1, doc="with seam=skin, this share of the fine detail the user's face lacks against the actor's picture is given back: the user's own detail amplified (at most twice), then the actor's grain, so that a softer or more compressed video does not read as waxy; 0: the user's as it is (not in the paper)")
     color_space: str = prop("perceptual", choices=("perceptual", "rgb"), doc="where the blending runs: the Chong et al. 2008 space (paper) or plain RGB")
     blend: str = prop("poisson", choices=BLENDS, doc="poisson: the paper's Poisson blend; multiband: the user's face moved to the actor's skin colour statistics, then a Laplacian-pyramid blend (not in the paper)")
 
@@ -206,7 +208,7 @@ class Blender(Node):
             return frame
         self._blended += 1
         p = self.props
-        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend, p.sockets)
+        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend, p.sockets, p.detail)
         return frame.replace(image=lay_interior(blended, transfer))
 
     def flush(self) -> None:

@@ -12,6 +12,7 @@ from conftest import cut_short, run_cli
 from streamreen_face.app.commands import write_sheet
 from streamreen_face.app.evaluate import (change, decode, face_switches, detail_correlation, detail_zone, evaluate, expression_correlation, eyes_closed,
                                           frames_at, hull, mismatch_rate, mouth_open, moved_changes, outside_error, outside_psnr, pop_rate, show_through,
+                                          skin_detail, skin_zone, gaze_difference,
                                           source_match_rate, state_agreement, swap_rate, track, tracked)
 from streamreen_face.layout import inter_ocular
 from streamreen_face.app.sheet import face_crop, small_faces
@@ -39,8 +40,32 @@ def test_a_video_against_itself(clip):
     assert math.isnan(figures["identity_transfer"])  # d(T, S) = 0: undefined, not a number made up
     assert figures["swap_rate"] == 0.0 and figures["source_match_rate"] == 1.0  # the actor's own face, the user's too
     assert figures["touched_rate"] == 0.0 and figures["show_through"] == pytest.approx(1.0)
+    assert figures["skin_detail"] == pytest.approx(1.0) and figures["gaze_error"] == 0.0
     undocumented = [k for k in figures if k != "frames" and f"\n{k} " not in evaluation.__doc__]
     assert undocumented == []
+
+
+def test_skin_detail_says_waxy_below_one_and_oversharpened_above():
+    image, points = portrait(), portrait_landmarks()
+    zone = skin_zone(points, image.shape[:2])
+    iod = inter_ocular(points)
+    assert zone.sum() > 0.3 * hull(points[17:68], image.shape[:2]).sum()
+    assert not (zone & hull(points[36:42], image.shape[:2], grow=0.05, iod=iod)).any()  # the eyes are not skin
+    noise = np.random.default_rng(0).normal(0, 20, image.shape[:2])[..., None]
+    assert skin_detail(image, image, points) == pytest.approx(1.0)
+    assert skin_detail(image, cv2.GaussianBlur(image, (0, 0), 3.0), points) < 0.6
+    assert skin_detail(image, np.clip(image + noise, 0, 255).astype(np.uint8), points) > 1.3
+    flat = np.full_like(image, 128)
+    assert math.isnan(skin_detail(flat, image, points))  # a target without detail: no ratio made up
+
+
+def test_gaze_difference_is_how_far_apart_the_irises_sit_along_the_eyes():
+    from streamreen_face.transfer.irises import turned_irises
+
+    image, points = portrait(), portrait_landmarks()
+    assert gaze_difference(image, image, points, points) == 0.0
+    turned = np.clip(turned_irises(image.astype(np.float32), points, np.float32([0.12, 0.12])) + 0.5, 0, 255).astype(np.uint8)
+    assert 0.06 < gaze_difference(image, turned, points, points) < 0.18
 
 
 def test_a_width_whose_rows_pyav_pads(tmp_path):

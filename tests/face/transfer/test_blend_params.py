@@ -14,11 +14,20 @@ def test_there_are_reenactment_pipelines():
 
 
 @pytest.mark.parametrize("path", REENACTING, ids=lambda p: p.name)
-def test_blend_seam_shading_and_sockets_are_parameters(path):
+def test_blend_seam_shading_sockets_and_detail_are_parameters(path):
     spec = yaml.safe_load(path.read_text())
-    for name in ("blend", "seam", "shading", "sockets"):
+    for name in ("blend", "seam", "shading", "sockets", "detail"):
         assert spec["params"][name].get("help"), f"{path.name}: no help for {name}"
     nodes = {n["type"]: n for n in spec["nodes"].values()}
     assert nodes["blender"]["blend"] == "${blend}" and nodes["blender"]["shading"] == "${shading}"
-    assert nodes["blender"]["sockets"] == "${sockets}"
+    assert nodes["blender"]["sockets"] == "${sockets}" and nodes["blender"]["detail"] == "${detail}"
     assert nodes["warper"]["seam"] == "${seam}"
+
+
+@pytest.mark.parametrize("path", REENACTING, ids=lambda p: p.name)
+def test_the_warpers_face_options_are_parameters(path):
+    spec = yaml.safe_load(path.read_text())
+    warper = next(n for n in spec["nodes"].values() if n["type"] == "warper")
+    for name in ("glasses", "lips", "eyelids", "irises"):
+        assert spec["params"][name].get("help"), f"{path.name}: no help for {name}"
+        assert warper[name] == f"${{{name}}}"

@@ -202,7 +202,7 @@ def test_socket_exchange_removes_the_users_rings_round_the_eyes_and_keeps_the_ey
     grey = lambda im: cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).astype(float)  # noqa: E731
     skin_ring = (ring > 0.5) & (feature_mask(points, shape, grow=0.04) == 0)
     eyes = (polygon_mask(points[RIGHT_EYE], shape) | polygon_mask(points[LEFT_EYE], shape)) > 0
-    without, half, with_sockets = (composite(actor, transfer, sockets=share) for share in (0.0, 0.5, 1.0))
+    without, half, with_sockets = (composite(actor, transfer, sockets=share, detail=0.0) for share in (0.0, 0.5, 1.0))
     left = [grey(actor)[skin_ring].mean() - grey(out)[skin_ring].mean() for out in (without, half, with_sockets)]
     assert left[0] > 20, "the coarse exchange alone leaves the rings dark"
     assert left[2] < 0.5 * left[0] and left[2] < left[1] < left[0]

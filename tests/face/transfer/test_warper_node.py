@@ -33,21 +33,29 @@ def scene():
     return Scene()
 
 
-@pytest.mark.parametrize(("w_nr", "lips"), [(0.65, "paper"), (0.3, "paper"), (0.65, "actor")])
-def test_the_warper_reenacts_with_its_w_nr_and_lips(scene, w_nr, lips, monkeypatch):
+def warped_frames(scene, monkeypatch, props, landmarks, count, picture=None):
+    """The frames a warper with ``props`` makes of ``count`` actor frames with ``landmarks``,
+    its database the user's one frame (``picture``, else the user's image)."""
     db = OneFrameDatabase(header={"reference_frame": 0, "size": [SIZE, SIZE]}, indices=np.array([0]),
-                          landmarks=scene.user[None], picture=draw_mark(scene.user_image, scene.user, "left brow"))
+                          landmarks=scene.user[None], picture=scene.user_image if picture is None else picture)
     monkeypatch.setattr(srcdb_nodes, "locate", lambda *args, **kwargs: ("user.srcdb", "key"))
     monkeypatch.setattr(srcdb_nodes, "load_fresh", lambda *args, **kwargs: db)
-    warper = Warper(WarperProps(source="user.mp4", w_nr=w_nr, seam="paper", lips=lips))
+    warper = Warper(props)
     warper.start()
     out = []
-    for t in range(3):
+    for t in range(count):
         frame = Frame(scene.actor_image, t, t, Fraction(1, 30))
-        frame.meta.update(landmarks=scene.actor, source_frame=0, selection={"center": t, "source_frame": 0})
+        frame.meta.update(landmarks=landmarks, source_frame=0, selection={"center": t, "source_frame": 0})
         out += warper.process(frame, "sink")
     out += warper.flush()
     warper.stop()
+    return out
+
+
+@pytest.mark.parametrize(("w_nr", "lips"), [(0.65, "paper"), (0.3, "paper"), (0.65, "actor")])
+def test_the_warper_reenacts_with_its_w_nr_and_lips(scene, w_nr, lips, monkeypatch):
+    out = warped_frames(scene, monkeypatch, WarperProps(source="user.mp4", w_nr=w_nr, seam="paper", lips=lips), scene.actor, 3,
+                        draw_mark(scene.user_image, scene.user, "left brow"))
     expected = reenacted(scene.actor.astype(np.float64), scene.user.astype(np.float64), w_nr)
     if lips == "actor":
         expected = follow_actor(expected, scene.actor)
@@ -92,24 +100,23 @@ def test_the_warper_averages_the_rim_evidence_over_a_track_and_starts_again_on_a
     assert seen == [None, 0.9, pytest.approx(0.82), None]
 
 
+@pytest.mark.parametrize("irises", ["actor", "paper"])
+def test_the_warper_turns_the_irises_only_with_irises_actor(scene, irises, monkeypatch):
+    from streamreen_face.transfer import face as face_module
+
+    calls = []
+    monkeypatch.setattr(face_module, "follow_gaze", lambda texture, *args: calls.append(args) or (texture, np.zeros(2, np.float32)))
+    out = warped_frames(scene, monkeypatch, WarperProps(source="user.mp4", seam="paper", irises=irises), scene.actor, 2)
+    assert len(out) == 2 and all("transfer" in f.meta for f in out)
+    assert len(calls) == (2 if irises == "actor" else 0)
+
+
 @pytest.mark.parametrize("eyelids", ["actor", "paper"])
 def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch):
     from streamreen_face.transfer.lids import LID_PAIRS, shut_lids
 
-    db = OneFrameDatabase(header={"reference_frame": 0, "size": [SIZE, SIZE]}, indices=np.array([0]),
-                          landmarks=scene.user[None], picture=scene.user_image)
-    monkeypatch.setattr(srcdb_nodes, "locate", lambda *args, **kwargs: ("user.srcdb", "key"))
-    monkeypatch.setattr(srcdb_nodes, "load_fresh", lambda *args, **kwargs: db)
     shut = shut_lids(scene.actor, (1.0, 1.0))  # the actor's eyes closed
-    warper = Warper(WarperProps(source="user.mp4", seam="paper", eyelids=eyelids))
-    warper.start()
-    out = []
-    for t in range(3):
-        frame = Frame(scene.actor_image, t, t, Fraction(1, 30))
-        frame.meta.update(landmarks=shut, source_frame=0, selection={"center": t, "source_frame": 0})
-        out += warper.process(frame, "sink")
-    out += warper.flush()
-    warper.stop()
+    out = warped_frames(scene, monkeypatch, WarperProps(source="user.mp4", seam="paper", eyelids=eyelids), shut, 3)
     gaps = [np.linalg.norm(f.meta["reenacted_landmarks"][u] - f.meta["reenacted_landmarks"][low]) for f in out
             for pairs in LID_PAIRS for u, low in pairs]
     if eyelids == "actor":
@@ -118,15 +125,15 @@ def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch)
         assert min(gaps) > 1.0  # a third of the user's open eye
 
 
-@pytest.mark.parametrize("sockets", [0.0, 0.7])
-def test_the_blender_hands_its_socket_scale_on(sockets, monkeypatch):
+@pytest.mark.parametrize("sockets, detail", [(0.0, 1.0), (0.7, 0.0)])
+def test_the_blender_hands_its_socket_and_detail_shares_on(sockets, detail, monkeypatch):
     from streamreen_face.transfer import nodes as transfer_nodes
 
     seen = []
     monkeypatch.setattr(transfer_nodes, "composite", lambda image, transfer, *args: seen.append(args) or image)
-    blender = Blender(BlenderProps(sockets=sockets))
+    blender = Blender(BlenderProps(sockets=sockets, detail=detail))
     blender.start()
     frame = Frame(np.zeros((8, 8, 3), np.uint8), 0, 0, Fraction(1, 30))
     frame.meta["transfer"] = {"seam": np.ones((8, 8), np.uint8)}
     blender.process(frame, "sink")
-    assert len(seen) == 1 and seen[0][-1] == sockets
+    assert len(seen) == 1 and seen[0][-2:] == (sockets, detail)
