@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 
 from streamreen_face.layout import inter_ocular
+import streamreen_face.transfer.composite as composite_module
 from streamreen_face.transfer.composite import composite, detail_bands, matched_detail
 from streamreen_face.transfer.region import feature_mask, replaced_region, shading_weights, skin_likelihood
 
@@ -104,3 +105,25 @@ def test_no_skin_to_compare_leaves_the_guide_as_it_is():
     x = np.random.default_rng(1).normal(0, 10, (20, 20, 3)).astype(np.float32)
     none = np.zeros((20, 20), np.float32)
     assert matched_detail(x, 2 * x, none, np.ones_like(none)) is x
+
+
+def test_only_edges_are_amplified_not_the_users_noise(monkeypatch):
+    """A soft user's skin carries its video's weak noise and one strong edge, on a grainy
+    actor (the grain left out here): the edge is sharpened by half at least; the noise, no
+    stronger than the skin's own spread, gains under a quarter in the 2-4 px band (1.11
+    times) where an unsharp mask without the threshold raises it 1.67 times."""
+    monkeypatch.setattr(composite_module, "DETAIL_GRAIN_BANDS", 0)
+    rng = np.random.default_rng(5)
+    h, w = 120, 160
+    guide = np.full((h, w, 3), 50.0, np.float32) + cv2.GaussianBlur(rng.normal(0, 0.3, (h, w)).astype(np.float32), (0, 0), 1.5)[..., None]
+    guide[:, w // 2 + 20:] += 8.0  # an edge, in the other half
+    guide = cv2.GaussianBlur(guide, (0, 0), 1.0)
+    fixed = 50 + cv2.GaussianBlur(rng.normal(0, 6, (h, w, 3)).astype(np.float32), (0, 0), 1.5)
+    skin = np.ones((h, w), np.float32)
+    skin[:, w // 2:] = 0  # the edge's half is not skin, as a feature is not
+    out = matched_detail(guide, fixed, skin, np.ones_like(skin))
+    band = lambda x: detail_bands(x)[2]  # noqa: E731
+    flat = (slice(20, h - 20), slice(20, w // 2))
+    assert band(out)[flat].std() < 1.25 * band(guide)[flat].std()
+    edge = (slice(20, h - 20), slice(w // 2 + 14, w // 2 + 26))
+    assert np.abs(band(out)[edge]).max() > 1.5 * np.abs(band(guide)[edge]).max()
