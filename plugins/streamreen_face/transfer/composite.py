@@ -17,8 +17,8 @@ from .poisson import blend_box, solve_box
 COARSE_SIGMA = 3.0  # px: wider Gaussians run on a picture scaled down to give them this width
 SOCKET_SCALE = 0.08  # inter-ocular distances: the low-pass of the eye sockets' shading (a ring under an eye is about 0.1 tall)
 DETAIL_SIGMAS = (0.0, 1.0, 2.0, 4.0)  # px: the Gaussians whose differences are the detail bands matched (grain, pores, edges)
-DETAIL_GAIN = 2.0  # the most the user's own detail in a band is scaled up or down (more would bring out its video's compression)
-DETAIL_FIRST_GAINED = 1  # the finest band of a compressed video is its noise and blocks: only the coarser ones are amplified (all may be softened)
+DETAIL_GAIN = 2.0  # the most the user's own detail in a band is amplified (more would bring out its video's compression)
+DETAIL_FIRST_GAINED = 1  # the finest band of a compressed video is its noise and blocks: only the coarser ones are amplified
 DETAIL_THRESHOLD = 1.5  # the user's skin's spread in a band under which its detail is not amplified (from 1 to 2 of it, partly)
 DETAIL_GRAIN_BANDS = 2  # the finest bands whose remaining shortfall the actor's own detail makes up
 DETAIL_CLIP = 2.0  # the actor's detail is soft-clipped at this many of its spreads: a mole or a crease stands out of a grain
@@ -263,9 +263,9 @@ def matched_detail(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor
     actor's neck and ears. For each band of :func:`detail_bands`, the energy over the user's
     skin (``user`` (h, w) float32 weights) is compared with the actor's over the actor's skin
     (``actor``), each where its skin is clear of anything else by three of the widest band's
-    sigma (a feature's edge has a halo in every band). Where the user has more, the band is
-    scaled down to the actor's (at most by DETAIL_GAIN), as a compositor softens a sharp
-    face to match the plate. Where it has less, the coarser bands are amplified to the
+    sigma (a feature's edge has a halo in every band). A user sharper than the actor is left
+    as it is (blind reviewers preferred the crisper face to one softened to the plate).
+    Where it has less, the coarser bands are amplified to the
     actor's (at most by DETAIL_GAIN) where they are edges, stronger than DETAIL_THRESHOLD of
     the user's skin's own spread, so that the user's eyes and lips get the actor's sharpness
     and its video's noise is left alone. What the finest bands still lack on the result is
@@ -288,17 +288,13 @@ def matched_detail(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor
         # blurred more than its lightness, and amplifying it alone would bring out its blocks
         # (a band that neither picture has is left alone)
         e_user = detail_energy(d_user, measured_user)
-        gain = float(np.clip(np.sqrt((e.sum() + 1e-4) / (e_user.sum() + 1e-4)), 1 / DETAIL_GAIN, DETAIL_GAIN))
-        if gain > 1 and k < DETAIL_FIRST_GAINED:
-            continue
-        if gain > 1:
+        gain = float(np.clip(np.sqrt((e.sum() + 1e-4) / (e_user.sum() + 1e-4)), 1, DETAIL_GAIN))
+        if gain > 1 and k >= DETAIL_FIRST_GAINED:
             # as an unsharp mask's threshold: what is no stronger than the user's skin's own
             # detail there (its video's noise and blocks) is not amplified, only edges are
             floor = np.float32(DETAIL_THRESHOLD) * np.sqrt(e_user).astype(np.float32)
             edge = np.clip(np.abs(d_user) / np.maximum(floor, 1e-6) - 1, 0, 1)
             out += np.float32(share * (gain - 1)) * d_user * (edge * edge * (3 - 2 * edge))
-        else:
-            out += np.float32(share * (gain - 1)) * d_user
     # the bands overlap, so what the finest still lack is measured on the result
     grain = np.zeros_like(guide)
     for d_out, d_actor, e in zip(detail_bands(out, DETAIL_GRAIN_BANDS), actor_bands, e_actor):

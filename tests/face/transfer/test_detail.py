@@ -84,13 +84,11 @@ def test_the_actors_mole_does_not_come_along_with_the_grain():
     assert np.abs(without - with_mole)[y - 4:y + 5, x - 4:x + 5].max() < MOLE / 10
 
 
-def test_a_grainy_users_face_on_a_soft_actor_is_softened_towards_the_actor():
-    """The other way round: the face comes down from more than twice the actor's fine detail
-    to less than one and a half times it (each band is scaled down by at most half)."""
+def test_a_user_sharper_than_the_actor_is_left_as_it_is():
     face, points = box_of_face()
-    (want, before, after), _ = details(soft(face), grainy(face), points)
+    (want, before, after), (as_is, matched) = details(soft(face), grainy(face), points)
     assert before > 2 * want
-    assert want < after < 1.5 * want
+    assert np.abs(as_is.astype(int) - matched.astype(int)).max() <= 1
 
 
 def test_the_bands_add_up_to_the_picture_less_its_widest_blur():
