@@ -283,7 +283,9 @@ def matched_detail(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor
     actor_bands = detail_bands(_skin_only(fixed, actor))
     e_actor = [detail_energy(d, measured_actor) for d in actor_bands]
     out = guide.copy()
-    for k, (d_user, e) in enumerate(zip(detail_bands(guide), e_actor)):
+    user_bands = detail_bands(guide)
+    amplified = False
+    for k, (d_user, e) in enumerate(zip(user_bands, e_actor)):
         # one gain for all channels, from their summed energy: a compressed video's colour is
         # blurred more than its lightness, and amplifying it alone would bring out its blocks
         # (a band that neither picture has is left alone)
@@ -295,9 +297,12 @@ def matched_detail(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor
             floor = np.float32(DETAIL_THRESHOLD) * np.sqrt(e_user).astype(np.float32)
             edge = np.clip(np.abs(d_user) / np.maximum(floor, 1e-6) - 1, 0, 1)
             out += np.float32(share * (gain - 1)) * d_user * (edge * edge * (3 - 2 * edge))
-    # the bands overlap, so what the finest still lack is measured on the result
+            amplified = True
+    # the bands overlap, so what the finest still lack is measured on the result (the user's
+    # own bands where nothing was amplified)
+    result_bands = detail_bands(out, DETAIL_GRAIN_BANDS) if amplified else user_bands[:DETAIL_GRAIN_BANDS]
     grain = np.zeros_like(guide)
-    for d_out, d_actor, e in zip(detail_bands(out, DETAIL_GRAIN_BANDS), actor_bands, e_actor):
+    for d_out, d_actor, e in zip(result_bands, actor_bands, e_actor):
         missing = np.clip(1 - detail_energy(d_out, measured_user) / np.maximum(e, 1e-9), 0, 1)
         limit = (DETAIL_CLIP * np.sqrt(e)).astype(np.float32)
         grain += np.sqrt(share * missing).astype(np.float32) * limit * np.tanh(d_actor / np.maximum(limit, 1e-6))
