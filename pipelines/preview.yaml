@@ -20,6 +20,7 @@ params:
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
   sockets: {default: 0.5, help: "blender: this share of the user's finer shading around the eyes is exchanged for the actor's, so that dark sockets and rings do not come along whole; 0 = the user's own (not in the paper)"}
   detail: {default: 1.0, help: "blender: this share of the fine detail the user's face lacks against the actor's is given back (its own detail sharpened, then the actor's grain), so that a softer video does not read as waxy; 0 = the user's as it is (not in the paper)"}
+  highlights: {default: 1.0, help: "blender: this share of what the result's skin is brighter than the actor's skin around it allows is taken away, so that the user's lit cheeks or a shiny nose do not come out whiter than the actor's light gives; 0 = the Poisson solve's as it is (not in the paper)"}
 nodes:
   tgt: {type: decoder, location: "${target}"}
   track: {type: tracker, person: "${person}", min_confidence: "${min_confidence}", detect_width: "${detect_width}"}
@@ -30,7 +31,7 @@ nodes:
   split: {type: tee}
   actor: {type: identity}
   chosen: {type: sourceview, source: "${source}"}
-  blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}", detail: "${detail}"}
+  blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}", detail: "${detail}", highlights: "${highlights}"}
   side: {type: sidebyside}
   enc: {type: encoder, location: "${output}", audio: false, synthetic: true}
 links:

@@ -10,11 +10,12 @@ import cv2
 import numpy as np
 
 from .colorspace import perceptual_to_rgb8, to_perceptual
+from .highlights import bounded_brightness
+from .lowpass import smooth_within
 from .multiband import inward_masks, laplacian_blend, match_statistics, pyramid_levels, within_spread
 from .poisson import blend_box, solve_box
 
 
-COARSE_SIGMA = 3.0  # px: wider Gaussians run on a picture scaled down to give them this width
 SOCKET_SCALE = 0.08  # inter-ocular distances: the low-pass of the eye sockets' shading (a ring under an eye is about 0.1 tall)
 DETAIL_SIGMAS = (0.0, 1.0, 2.0, 4.0)  # px: the Gaussians whose differences are the detail bands matched (grain, pores, edges)
 DETAIL_GAIN = 2.0  # the most the user's own detail in a band is amplified (more would bring out its video's compression)
@@ -23,56 +24,6 @@ DETAIL_THRESHOLD = 1.5  # the user's skin's spread in a band under which its det
 DETAIL_GRAIN_BANDS = 2  # the finest bands whose remaining shortfall the actor's own detail makes up
 DETAIL_CLIP = 2.0  # the actor's detail is soft-clipped at this many of its spreads: a mole or a crease stands out of a grain
 MIN_MEASURED = 200  # px of clear skin on each side below which the detail is left as it is
-
-
-def coarse_size(shape: tuple[int, ...], sigma: float) -> tuple[int, int] | None:
-    """The (width, height) at which a low-pass of ``sigma`` px over a picture of ``shape``
-    (h, w[, C]) is COARSE_SIGMA px wide (at least 8 px a side), or None where that would not
-    shrink it by more than half."""
-    factor = sigma / COARSE_SIGMA
-    h, w = shape[:2]
-    size = (max(8, round(w / factor)), max(8, round(h / factor)))
-    return size if factor > 2 and size[0] < w and size[1] < h else None
-
-
-def gaussian_blur(x: np.ndarray, sigma: float) -> np.ndarray:
-    """(h, w[, C]) float32 ``x`` blurred by a Gaussian of ``sigma`` px (reflected border).
-    A wide one runs on ``x`` scaled down until it is COARSE_SIGMA px wide, then scaled
-    back: what it keeps has no detail finer than that scale, and it costs the same at
-    any width (a 120 px Gaussian at full size took 20 ms on a 300 px box)."""
-    size = coarse_size(x.shape, sigma)
-    if size is None:
-        return cv2.GaussianBlur(x, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
-    (sw, sh), (h, w) = size, x.shape[:2]
-    small = cv2.resize(x, (sw, sh), interpolation=cv2.INTER_AREA)
-    small = cv2.GaussianBlur(small, (0, 0), sigmaX=sigma * sw / w, sigmaY=sigma * sh / h, borderType=cv2.BORDER_REFLECT)
-    return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
-
-
-def smooth_within(values: np.ndarray, weights: np.ndarray, sigma: float, at: np.ndarray | None = None) -> np.ndarray:
-    """(h, w, C) float32: ``values`` (h, w, C) low-passed with a Gaussian of ``sigma`` px
-    over the pixels that ``weights`` (h, w) float32 in [0, 1] trust (normalized convolution);
-    where they trust almost nothing nearby, a Gaussian four times wider fills in. With
-    ``at`` (h, w) bool: only the (N, C) values at its pixels."""
-    w = weights.astype(np.float32)
-    h, wd = w.shape
-    small = coarse_size(w.shape, sigma)
-    if small is not None:
-        # a low-pass has nothing finer than the scale it runs at: all of it on the picture
-        # scaled down to it, and only the result scaled back
-        down = lambda x: cv2.resize(x, small, interpolation=cv2.INTER_AREA)  # noqa: E731
-        w_small = down(w)
-        mean_small = down(values * w[..., None]).reshape(small[1], small[0], -1) / np.maximum(w_small, 1e-6)[..., None]
-        out = smooth_within(mean_small, w_small, sigma * small[0] / wd)
-        out = cv2.resize(out, (wd, h), interpolation=cv2.INTER_LINEAR).reshape(values.shape)
-        return out[at] if at is not None else out
-    weighted = values * w[..., None]
-    near, wide = gaussian_blur(w, sigma), gaussian_blur(w, 4 * sigma)
-    num_near, num_wide = gaussian_blur(weighted, sigma), gaussian_blur(weighted, 4 * sigma)
-    if at is not None:
-        near, wide, num_near, num_wide = near[at], wide[at], num_near[at], num_wide[at]
-    trust = np.clip(near / 0.2, 0, 1)[..., None]
-    return trust * num_near / np.maximum(near, 1e-6)[..., None] + (1 - trust) * num_wide / np.maximum(wide, 1e-6)[..., None]
 
 
 def _feathered(seam: np.ndarray, feather: float, inward: bool) -> np.ndarray:
@@ -93,7 +44,7 @@ BLENDS = ("poisson", "multiband")
 
 def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0, color_space: str = "perceptual",
               shading: float = 0.5, weight: float = 1.0, blend: str = "poisson", sockets: float = 0.5,
-              detail: float = 1.0) -> np.ndarray:
+              detail: float = 1.0, highlights: float = 1.0) -> np.ndarray:
     """The target ``image`` (H, W, 3) uint8 with the warped face of ``transfer`` blended in,
     its alpha times ``weight`` (0..1: a face fading in or out).
 
@@ -125,6 +76,11 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     zone, a low-pass of SOCKET_SCALE inter-ocular distances over those pixels, exchanged
     for the actor's over the actor's skin, so that the user's dark sockets and rings do not
     come along whole.
+
+    With ``skin`` in the perceptual space, the share ``highlights`` (0..1) of what the result's
+    skin is brighter than the actor's skin around it allows is taken away softly
+    (:func:`.highlights.bounded_brightness`): the user's lit cheek under a shaded eye, or a
+    window's highlight down the nose, does not come out whiter than the actor's light gives.
     """
     if blend not in BLENDS:
         raise ValueError(f"blend must be one of {', '.join(BLENDS)}, found {blend!r}")
@@ -183,6 +139,7 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
                                   min(sockets, 1.0) * zone)
     if skin is not None and detail > 0:
         guide = matched_detail(guide, fixed, users * shade_user, actors * shade_actor, min(detail, 1.0))
+    actor_picture = fixed
     if blend == "poisson":
         if skin is not None:
             # the membrane is the actor-minus-user difference on the ring just outside the
@@ -208,6 +165,11 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         widths = [min(feather * 2 ** k, 0.5 * iod) for k in range(levels + 1)]
         solved_f = laplacian_blend(user, under, inward_masks(seam, widths), levels)
         alpha = seam.astype(np.float32)
+    if skin is not None and perceptual and highlights > 0:
+        lit_user, lit_actor = ((seam * boxed(transfer["lit"][0]), boxed(transfer["lit"][1])) if transfer.get("lit") is not None
+                               else (users * shade_user, skin_actor * shade_actor))
+        solved_f = bounded_brightness(solved_f, actor_picture, lit_user, lit_actor,
+                                      float(transfer["scale"]), min(highlights, 1.0))
     solved = perceptual_to_rgb8(solved_f) if perceptual else np.clip(solved_f + 0.5, 0, 255).astype(np.uint8)
     lines = boxed(transfer["eye_lines"], bool) & seam if transfer.get("eye_lines") is not None else None
     if lines is not None and lines.any():

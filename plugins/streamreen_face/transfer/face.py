@@ -16,7 +16,7 @@ from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
 from .irises import follow_gaze
-from .region import eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
+from .region import COLOURED_GROUPS, eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
 from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
@@ -187,7 +187,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         mask, skin, shade, (evidence, kept) = _skin_seam(crop, texture, inside, actor_box, user,
                                                          min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0, rims)
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
-                    "shade": shade[:2], "scale": iod, "rims": evidence, "kept": kept,
+                    "shade": shade[:2], "lit": shade[3:], "scale": iod, "rims": evidence, "kept": kept,
                     "sockets": (socket_zone(user, mask.shape), shade[2]),
                     "eye_lines": eye_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_box)}
     if mouth_actor:
@@ -198,12 +198,14 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
 
 def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor: np.ndarray, user: np.ndarray,
                scale: float, rims: tuple[str, float | None] = ("ignore", None)
-               ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray],
+               ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, ...],
                           tuple[float | None, np.ndarray | None]]:
     """The skin seam's region (h, w) bool, the skin likelihoods (user's, actor's), the
-    shading weights (user's, actor's), (h, w) float32 each, and the user's pixels off the
+    shading weights (user's, actor's), (h, w) float32 each, the user's pixels off the
     features where the warp reached ((h, w) uint8, :func:`.region.off_features`, found at
-    full size), and (rim evidence, the rims
+    full size), the user's pixels off the features that are not skin, up to their hulls (the
+    nose counted, and a lit lid: a highlight is white whatever the skin's colour) and the actor's skin by colour off
+    them, and (rim evidence, the rims
     kept (h, w) bool or None) over the box: the actor's ``crop`` and the warped user's ``texture`` (h, w, 3)
     uint8, ``inside`` (h, w) bool where the warp reached, and the (68, 2) ``actor`` and
     ``user`` landmarks in box coordinates; ``rims`` the ``glasses`` mode and the evidence
@@ -219,7 +221,8 @@ def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor:
                                                          to_small(actor), to_small(user), 1.0, rims)
         big = lambda x: cv2.resize(x.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)  # noqa: E731
         return ((big(mask) > 0.5) & inside, (big(skin[0]), big(skin[1])),
-                (big(shade[0]) * inside, big(shade[1]), off_features(user, (h, w)) * inside),
+                (big(shade[0]) * inside, big(shade[1]), off_features(user, (h, w)) * inside, big(shade[3]) * inside,
+                 big(shade[4])),
                 (evidence, None if kept is None else (big(kept) > 0.5) & ~((big(mask) > 0.5) & inside)))
     (user_skin, user_chroma), (actor_skin, actor_chroma) = (skin_likelihoods(texture, user, (3.0, 0.0)),
                                                             skin_likelihoods(crop, actor, (3.0, 0.0)))
@@ -233,5 +236,7 @@ def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor:
             kept = found & mask
             mask &= ~kept
     user_off = off_features(user, inside.shape) * inside
-    shade = (shading_weights(texture, user, user_chroma, user_off), shading_weights(crop, actor, actor_chroma), user_off)
+    shade = (shading_weights(texture, user, user_chroma, user_off), shading_weights(crop, actor, actor_chroma), user_off,
+             (off_features(user, inside.shape, COLOURED_GROUPS, grow=0.0) * inside).astype(np.float32),
+             shading_weights(crop, actor, actor_chroma, off_features(actor, inside.shape, COLOURED_GROUPS)))
     return mask, skin, shade, (evidence, kept)

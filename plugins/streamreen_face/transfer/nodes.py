@@ -178,6 +178,7 @@ class BlenderProps:
     shading: float = prop(0.5, min=0, max=2, doc="the user's coarse shading (a low-pass over the skin of this many inter-ocular distances) is exchanged for the actor's; 0: the user's own (paper)")
     sockets: float = prop(0.5, min=0, max=1, doc="with seam=skin, this share of the user's finer shading around the eyes (a low-pass of 0.08 inter-ocular distances, within 0.3 of them of each eye) is exchanged for the actor's, so that the user's dark sockets and rings do not come along whole; 0: the user's own (not in the paper)")
     detail: float = prop(1.0, min=0, max=1, doc="with seam=skin, this share of the fine detail the user's face lacks against the actor's picture is given back: the user's own detail amplified (at most twice), then the actor's grain, so that a softer or more compressed video does not read as waxy; 0: the user's as it is (not in the paper)")
+    highlights: float = prop(1.0, min=0, max=1, doc="with seam=skin, this share of what the result's skin is brighter than the actor's skin around it allows is taken away softly, with the colour of the skin around it, so that the user's lit cheeks or a window's stripe down the nose do not come out whiter than the actor's light gives; 0: the Poisson solve's as it is (not in the paper)")
     color_space: str = prop("perceptual", choices=("perceptual", "rgb"), doc="where the blending runs: the Chong et al. 2008 space (paper) or plain RGB")
     blend: str = prop("poisson", choices=BLENDS, doc="poisson: the paper's Poisson blend; multiband: the user's face moved to the actor's skin colour statistics, then a Laplacian-pyramid blend (not in the paper)")
 
@@ -208,7 +209,8 @@ class Blender(Node):
             return frame
         self._blended += 1
         p = self.props
-        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend, p.sockets, p.detail)
+        blended = composite(frame.image, transfer, p.feather, p.color_space, p.shading, weight, p.blend, p.sockets, p.detail,
+                            p.highlights)
         return frame.replace(image=lay_interior(blended, transfer))
 
     def flush(self) -> None:

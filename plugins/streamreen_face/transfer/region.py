@@ -33,6 +33,7 @@ FEATURES = np.arange(17, 68)
 BROWS = np.concatenate([RIGHT_BROW, LEFT_BROW])
 NOSTRILS = np.arange(31, 36)
 FEATURE_GROUPS = (RIGHT_BROW, LEFT_BROW, RIGHT_EYE, LEFT_EYE, NOSE, np.concatenate([OUTER_LIPS, INNER_LIPS]))
+COLOURED_GROUPS = FEATURE_GROUPS[:4] + FEATURE_GROUPS[5:]  # the features that are not skin: the nose is
 ANGLES = 128
 STEPS = 24
 OUTWARD = 0.5  # cost of the seam's whole way from core to limit: where all else is equal, nearer the features
@@ -90,13 +91,14 @@ def outline_mask(points: np.ndarray, shape: tuple[int, int], *, forehead: float 
     return shrunk(mask, shrink * float(inter_ocular(points)))
 
 
-def feature_mask(points: np.ndarray, shape: tuple[int, int], grow: float = 0.12, brow_lift: float = 0.0) -> np.ndarray:
-    """(h, w) uint8 in {0, 1}: each feature of (68, 2) landmarks (brows, eyes, nose, lips)
-    as its own hull, grown by ``grow`` inter-ocular distances; each brow's hull also takes
-    in its landmarks lifted by ``brow_lift`` of them (where the brow may really be)."""
+def feature_mask(points: np.ndarray, shape: tuple[int, int], grow: float = 0.12, brow_lift: float = 0.0,
+                 groups: tuple[np.ndarray, ...] = FEATURE_GROUPS) -> np.ndarray:
+    """(h, w) uint8 in {0, 1}: each feature of (68, 2) landmarks (``groups``: brows, eyes,
+    nose, lips) as its own hull, grown by ``grow`` inter-ocular distances; each brow's hull
+    also takes in its landmarks lifted by ``brow_lift`` of them (where the brow may really be)."""
     mask = np.zeros(shape, np.uint8)
     up = brow_lift * float(inter_ocular(points)) * up_direction(points)
-    for group in FEATURE_GROUPS:
+    for group in groups:
         pts = points[group]
         if brow_lift > 0 and group[0] in BROWS:
             pts = np.vstack([pts, pts + up])
@@ -138,10 +140,11 @@ def skin_likelihoods(image: np.ndarray, points: np.ndarray, lightness: tuple[flo
     return likelihoods
 
 
-def off_features(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """(h, w) uint8 in {0, 1}: the pixels outside every feature's hull grown by 0.04
-    inter-ocular distances, of the face at (68, 2) ``points``."""
-    return 1 - feature_mask(points, shape, grow=0.04)
+def off_features(points: np.ndarray, shape: tuple[int, int], groups: tuple[np.ndarray, ...] = FEATURE_GROUPS,
+                 grow: float = 0.04) -> np.ndarray:
+    """(h, w) uint8 in {0, 1}: the pixels outside every feature's hull (of ``groups``) grown
+    by ``grow`` inter-ocular distances (at least a pixel), of the face at (68, 2) ``points``."""
+    return 1 - feature_mask(points, shape, grow=grow, groups=groups)
 
 
 def shading_weights(image: np.ndarray, points: np.ndarray, chroma: np.ndarray | None = None,

@@ -14,13 +14,14 @@ def test_there_are_reenactment_pipelines():
 
 
 @pytest.mark.parametrize("path", REENACTING, ids=lambda p: p.name)
-def test_blend_seam_shading_sockets_and_detail_are_parameters(path):
+def test_blend_seam_shading_sockets_detail_and_highlights_are_parameters(path):
     spec = yaml.safe_load(path.read_text())
-    for name in ("blend", "seam", "shading", "sockets", "detail"):
+    for name in ("blend", "seam", "shading", "sockets", "detail", "highlights"):
         assert spec["params"][name].get("help"), f"{path.name}: no help for {name}"
     nodes = {n["type"]: n for n in spec["nodes"].values()}
     assert nodes["blender"]["blend"] == "${blend}" and nodes["blender"]["shading"] == "${shading}"
     assert nodes["blender"]["sockets"] == "${sockets}" and nodes["blender"]["detail"] == "${detail}"
+    assert nodes["blender"]["highlights"] == "${highlights}"
     assert nodes["warper"]["seam"] == "${seam}"
 
 

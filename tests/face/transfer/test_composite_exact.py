@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from streamreen_face.transfer.composite import composite, gaussian_blur
+from streamreen_face.transfer.composite import composite
+from streamreen_face.transfer.lowpass import gaussian_blur
 
 from ..synthetic import portrait_seam
 

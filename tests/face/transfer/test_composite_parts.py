@@ -10,7 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from streamreen_face.transfer.composite import _feathered, composite, gaussian_blur, smooth_within
+from streamreen_face.transfer.composite import _feathered, composite
+from streamreen_face.transfer.lowpass import gaussian_blur, smooth_within
 
 from ..synthetic import portrait_seam
 from .test_multiband import transfer_of

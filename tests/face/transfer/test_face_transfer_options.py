@@ -52,14 +52,14 @@ def test_an_unknown_seam_is_refused_with_the_choices(scene: Scene) -> None:
 
 
 def test_the_defaults_are_the_skin_seam_without_the_actors_mouth(scene: Scene) -> None:
-    """No seam argument: the skin seam's transfer (with skin likelihoods, shading, the eye
+    """No seam argument: the skin seam's transfer (with skin likelihoods, shading, the lit skin, the eye
     sockets and the actor's eye distance), the rim evidence of glasses=auto with no rims kept on this face
     without glasses, and no mouth interior."""
     sources = [(scene.user, scene.user_image, 1.0)]
     shape, transfer = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65)
     shape_skin, skin = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "skin",
                                      mouth_actor=False)
-    assert set(transfer) == {"box", "image", "seam", "skin", "shade", "scale", "rims", "kept", "sockets", "eye_lines"} == set(skin)
+    assert set(transfer) == {"box", "image", "seam", "skin", "shade", "lit", "scale", "rims", "kept", "sockets", "eye_lines"} == set(skin)
     assert transfer["kept"] is None and 0 <= transfer["rims"] < 0.45
     np.testing.assert_array_equal(shape, shape_skin)
     assert transfer["box"] == skin["box"] and transfer["scale"] == pytest.approx(float(inter_ocular(scene.actor)))

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from streamreen_face.layout import LEFT_EYE, RIGHT_EYE, inter_ocular
-from streamreen_face.transfer.composite import composite, gaussian_blur, smooth_within
-from streamreen_face.transfer.region import (closed_path, core_mask, eye_lines, feature_mask, foreign, grown, lifted_brows, outline_mask,
-                                             polygon_mask, shrunk, replaced_region, shading_weights, skin_likelihood, socket_zone)
+from streamreen_face.transfer.composite import composite
+from streamreen_face.transfer.lowpass import gaussian_blur, smooth_within
+from streamreen_face.transfer.region import (COLOURED_GROUPS, closed_path, core_mask, eye_lines, feature_mask, foreign, grown, lifted_brows, outline_mask,
+                                             off_features, polygon_mask, shrunk, replaced_region, shading_weights, skin_likelihood,
+                                             socket_zone)
 
 from ..synthetic import portrait, portrait_landmarks
 
@@ -325,3 +327,15 @@ def test_wings_inside_the_feather_are_replaced_whole():
              for t in (transfer, dict(transfer, eye_lines=lines))]
     assert np.percentile(trace[0], 95) > 60, "the feather lets the wings' tips through"
     assert np.percentile(trace[1], 95) <= 25, f"the wings show through by {np.percentile(trace[1], 95)} grey levels"
+
+
+def test_the_features_that_are_not_skin_leave_the_nose_in():
+    """The highlights' weights: the nose is skin (a highlight on it must be bounded), the
+    eyes, brows and lips are not."""
+    image, points = box_of_face()
+    every, coloured = off_features(points, image.shape[:2]), off_features(points, image.shape[:2], COLOURED_GROUPS)
+    tip = tuple(np.round(points[30]).astype(int))[::-1]
+    eye = tuple(np.round(points[36:42].mean(0)).astype(int))[::-1]
+    mouth = tuple(np.round(points[60:68].mean(0)).astype(int))[::-1]
+    assert every[tip] == 0 and coloured[tip] == 1
+    assert every[eye] == coloured[eye] == 0 and every[mouth] == coloured[mouth] == 0

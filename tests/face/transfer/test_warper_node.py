@@ -125,15 +125,15 @@ def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch)
         assert min(gaps) > 1.0  # a third of the user's open eye
 
 
-@pytest.mark.parametrize("sockets, detail", [(0.0, 1.0), (0.7, 0.0)])
-def test_the_blender_hands_its_socket_and_detail_shares_on(sockets, detail, monkeypatch):
+@pytest.mark.parametrize("sockets, detail, highlights", [(0.0, 1.0, 0.4), (0.7, 0.0, 1.0)])
+def test_the_blender_hands_its_socket_detail_and_highlight_shares_on(sockets, detail, highlights, monkeypatch):
     from streamreen_face.transfer import nodes as transfer_nodes
 
     seen = []
     monkeypatch.setattr(transfer_nodes, "composite", lambda image, transfer, *args: seen.append(args) or image)
-    blender = Blender(BlenderProps(sockets=sockets, detail=detail))
+    blender = Blender(BlenderProps(sockets=sockets, detail=detail, highlights=highlights))
     blender.start()
     frame = Frame(np.zeros((8, 8, 3), np.uint8), 0, 0, Fraction(1, 30))
     frame.meta["transfer"] = {"seam": np.ones((8, 8), np.uint8)}
     blender.process(frame, "sink")
-    assert len(seen) == 1 and seen[0][-2:] == (sockets, detail)
+    assert len(seen) == 1 and seen[0][-3:] == (sockets, detail, highlights)
