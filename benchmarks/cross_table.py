@@ -34,7 +34,7 @@ TARGETS = {"identity_transfer": (0.20, 1, 3), "expr_corr": (0.80, 1, 3), "jitter
            "mouth_agree": (0.95, 1, 3), "eye_agree": (0.95, 1, 3), "pop_rate": (0.005, -1, 3),
            "swap_rate": (0.95, 1, 3), "source_match_rate": (0.80, 1, 3), "touched_rate": (0.99, 1, 3),
            "show_through": (0.30, -1, 3)}  # show_through: under the naive paste's 0.28-0.40 (docs/results.md)
-SHOWN = ("skin_detail", "gaze_error")  # shown without a target: 1 and 0 are best, no threshold is known yet
+SHOWN = ("skin_detail", "gaze_error", "bright_skin")  # shown without a target: 1, 0 and 0 are best, no threshold is known yet
 
 
 def meets(name: str, value: float) -> bool:

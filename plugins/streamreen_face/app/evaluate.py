@@ -37,6 +37,12 @@ skin_detail        the output's fine detail on the actor's skin against the targ
                    off its features (each feature's hull grown SKIN_ZONE_GROW inter-ocular
                    distances); mean over frames. 1: the face is as sharp and grainy as the
                    actor's; below 1 it reads as waxy or blurred, above 1 as oversharpened
+bright_skin        the output's skin brighter than the actor's light gives: per target frame
+                   with a face, the share of the same skin zone where the output's L* (smoothed
+                   over 1.5 px) is more than BRIGHT_MARGIN above the brightest of the target's
+                   skin zone within BRIGHT_REACH inter-ocular distances; mean over frames. 0 for
+                   the target itself; pale crescents, a white stripe down the nose or a glare
+                   patch raise it (docs/results.md)
 face_switches      times that flips between consecutive target frames with a face within a
                    shot (no scene cut between them, as the tracker sees cuts): the face
                    switching between the actor's and the user's
@@ -96,6 +102,8 @@ DETAIL_BAND = (1.0, 3.0)  # px: the sigmas of the difference of Gaussians (hairs
 DETAIL_GROW = 0.1  # inter-ocular distances around the brows and eyes: brow tops, lashes, liner tails
 SKIN_DETAIL_SIGMA = 4.0  # px: skin detail is the picture less its Gaussian of this width (grain, pores, fine lines)
 SKIN_ZONE_GROW = 0.1  # inter-ocular distances around each feature left out of the skin zone
+BRIGHT_REACH = 0.15  # inter-ocular distances: the target's skin whose brightest the output's skin is compared with
+BRIGHT_MARGIN = 10.0  # L* levels (OpenCV's 0-255 scale) by which the output's skin may pass that before it counts
 FEATURES = (slice(17, 22), slice(22, 27), slice(36, 42), slice(42, 48), slice(31, 36), slice(48, 60))  # brows, eyes, nostrils, lips
 
 
@@ -363,6 +371,25 @@ def skin_detail(target: np.ndarray, output: np.ndarray, lm: np.ndarray) -> float
     return math.sqrt(energy[1] / energy[0]) if energy[0] > 1e-9 else float("nan")
 
 
+def bright_skin(target: np.ndarray, output: np.ndarray, lm: np.ndarray) -> float:
+    """The share of the :func:`skin_zone` of the target's (68, 2) landmarks ``lm`` where the
+    (H, W, 3) uint8 RGB ``output`` is brighter, by more than BRIGHT_MARGIN in L*, than the
+    brightest of the ``target``'s skin zone within BRIGHT_REACH inter-ocular distances (both
+    smoothed over 1.5 px, so that grain does not count); NaN where the zone is empty."""
+    zone = skin_zone(lm, target.shape[:2])
+    if not zone.any():
+        return float("nan")
+    reach = max(1, int(round(BRIGHT_REACH * float(inter_ocular(lm)))))
+    x, y, w, h = cv2.boundingRect(zone.astype(np.uint8))
+    box = (slice(max(0, y - reach), y + h + reach), slice(max(0, x - reach), x + w + reach))
+    inside = zone[box]
+    t_light, o_light = (cv2.GaussianBlur(cv2.cvtColor(np.ascontiguousarray(p[box]), cv2.COLOR_RGB2LAB)[..., 0].astype(np.float32),
+                                         (0, 0), 1.5) for p in (target, output))
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
+    brightest = cv2.dilate(np.where(inside, t_light, 0).astype(np.float32), disk)
+    return float(np.mean((o_light - brightest)[inside] > BRIGHT_MARGIN))
+
+
 def band_pass(gray: np.ndarray, sigmas: tuple[float, float] = DETAIL_BAND) -> np.ndarray:
     """(H, W) float32 difference of Gaussians of an (H, W) grey image: its fine detail."""
     gray = gray.astype(np.float32)
@@ -553,6 +580,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
     replaced: list[tuple[bool, int]] = []  # per target frame with a face: touched, shot
     detail: list[float] = []  # per target frame with a face: show-through
     skin: list[float] = []  # per target frame with a face: the output's skin detail over the target's
+    bright: list[float] = []  # per target frame with a face: the share of its skin brighter than the actor's light gives
     gaze: list[float] = []  # per frame with a face in both: the irises' difference along the eyes
     shot, thumb = 0, None
     before = None
@@ -582,6 +610,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
             rim_track = (shot, evidence)
             detail.append(show_through(t_im, o_im, tl, rims))
             skin.append(skin_detail(t_im, o_im, tl))
+            bright.append(bright_skin(t_im, o_im, tl))
             if ol is not None:
                 gaze.append(gaze_difference(t_im, o_im, tl, ol))
         errors.append(outside_error(t_im, o_im, tl))
@@ -618,6 +647,7 @@ def evaluate(source: str | Path, target: str | Path, output: str | Path, report:
         "touched_rate": (sum(r for r, _ in replaced) / len(replaced)) if replaced else float("nan"),
         "show_through": _mean(detail),
         "skin_detail": _mean(skin),
+        "bright_skin": _mean(bright),
         "face_switches": face_switches(replaced),
         "mouth_agree": state_agreement(t_lm, o_lm, mouth_open),
         "eye_agree": state_agreement(t_lm, o_lm, eyes_closed),

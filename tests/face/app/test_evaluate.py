@@ -11,7 +11,7 @@ import streamreen_face.app.evaluate as evaluation
 from conftest import cut_short, run_cli
 from streamreen_face.app.commands import write_sheet
 from streamreen_face.app.evaluate import (change, decode, face_switches, detail_correlation, detail_zone, evaluate, expression_correlation, eyes_closed,
-                                          frames_at, hull, mismatch_rate, mouth_open, moved_changes, outside_error, outside_psnr, pop_rate, show_through,
+                                          frames_at, hull, bright_skin, mismatch_rate, mouth_open, moved_changes, outside_error, outside_psnr, pop_rate, show_through,
                                           skin_detail, skin_zone, gaze_difference,
                                           source_match_rate, state_agreement, swap_rate, track, tracked)
 from streamreen_face.layout import inter_ocular
@@ -40,7 +40,7 @@ def test_a_video_against_itself(clip):
     assert math.isnan(figures["identity_transfer"])  # d(T, S) = 0: undefined, not a number made up
     assert figures["swap_rate"] == 0.0 and figures["source_match_rate"] == 1.0  # the actor's own face, the user's too
     assert figures["touched_rate"] == 0.0 and figures["show_through"] == pytest.approx(1.0)
-    assert figures["skin_detail"] == pytest.approx(1.0) and figures["gaze_error"] == 0.0
+    assert figures["skin_detail"] == pytest.approx(1.0) and figures["gaze_error"] == 0.0 and figures["bright_skin"] == 0.0
     undocumented = [k for k in figures if k != "frames" and f"\n{k} " not in evaluation.__doc__]
     assert undocumented == []
 
@@ -57,6 +57,20 @@ def test_skin_detail_says_waxy_below_one_and_oversharpened_above():
     assert skin_detail(image, np.clip(image + noise, 0, 255).astype(np.uint8), points) > 1.3
     flat = np.full_like(image, 128)
     assert math.isnan(skin_detail(flat, image, points))  # a target without detail: no ratio made up
+
+
+def test_bright_skin_sees_a_white_stripe_and_pale_cheeks_but_not_a_darker_face():
+    image, points = portrait(), portrait_landmarks()
+    assert bright_skin(image, image, points) == 0.0
+    assert bright_skin(image, (image * 0.8).astype(np.uint8), points) == 0.0
+    iod = inter_ocular(points)
+    stripe = image.copy()
+    x = int(points[27:31, 0].mean())
+    cv2.rectangle(stripe, (x - int(0.06 * iod), int(points[27, 1])), (x + int(0.06 * iod), int(points[30, 1])), (250, 250, 250), -1)
+    pale = np.clip(image.astype(np.float32) * 1.3, 0, 255).astype(np.uint8)
+    striped, paled = bright_skin(image, stripe, points), bright_skin(image, pale, points)
+    assert 0.005 < striped < 0.2  # the stripe is a small part of the skin
+    assert paled > 0.5
 
 
 def test_gaze_difference_is_how_far_apart_the_irises_sit_along_the_eyes():
