@@ -19,6 +19,7 @@ from .colorspace import A, A_INV
 from .lowpass import smooth_within
 
 ENVELOPE_SCALE = 0.1  # inter-ocular distances: the reach of the actor's skin whose brightest a pixel may match
+WIDE_SCALE = 0.5  # inter-ocular distances: the actor's skin's mean over the face's wider light, under which the bound never is
 KNEE = 0.05  # ln lightness: how far past that the result may still go, approached softly
 SHADING_SCALE = 0.03  # inter-ocular distances: the correction is smoothed over this, so that pores and grain keep their contrast
 COLOUR_SCALE = 0.1  # ln lightness: a pixel made darker by this takes 63% of the colour of the skin around it
@@ -65,15 +66,23 @@ def bounded_brightness(result: np.ndarray, fixed: np.ndarray, user: np.ndarray, 
     disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
     floor = np.float32(l_actor[trusted].min() - 1)
     brightest = cv2.dilate(np.where(trusted, l_actor, floor), disk)
-    reached = cv2.dilate(trusted.astype(np.uint8), disk) > 0
-    envelope = cv2.GaussianBlur(brightest, (0, 0), radius / 2)
+    reached = (cv2.dilate(trusted.astype(np.uint8), disk) > 0).astype(np.float32)
+    # smoothed over the pixels it reached only: the floor beyond them must not pull it down
+    near = cv2.GaussianBlur(reached, (0, 0), radius / 2)
+    local = cv2.GaussianBlur(brightest * reached, (0, 0), radius / 2) / np.maximum(near, 1e-6)
+    # nor below the actor's skin's mean over the face's wider light: a lid under a frown's
+    # shadow is not a highlight where it is as bright as the actor's cheeks. Where the
+    # brightest nearby is known only in part, the two are mixed, so the bound has no edge.
+    wide = smooth_within(np.stack([l_fixed_s, l_fixed_s], -1), trusted.astype(np.float32),
+                         max(WIDE_SCALE * iod * scale, 1.0))[..., 0]
+    envelope = np.maximum(wide, near * local + (1 - near) * wide)
     # the result's lightness is taken as its shading, over its skin: its grain is not what
     # is too bright, and the eye whites and teeth next to the skin do not count. The bound
     # is never below the actor's own lightness there, smoothed the same way: the result may
     # be as bright as the target wherever the target is, whatever is there.
     shading = max(SHADING_SCALE * iod * scale, 0.5)
     both = smooth_within(np.stack([l_result_s, l_fixed_s], -1), user_s, shading)
-    excess = np.where(reached, np.maximum(both[..., 0] - np.maximum(envelope, both[..., 1]), 0), 0).astype(np.float32)
+    excess = np.maximum(both[..., 0] - np.maximum(envelope, both[..., 1]), 0).astype(np.float32)
     if not excess.any():
         return result
     kept = np.float32(KNEE) * np.tanh(excess / np.float32(KNEE))

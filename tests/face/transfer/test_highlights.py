@@ -92,3 +92,17 @@ def test_share_zero_and_no_actor_skin_leave_the_result_alone():
     assert bounded_brightness(result, to_perceptual(actor), everywhere(), everywhere(), IOD, share=0) is result
     nothing = np.zeros((SIZE, SIZE), np.float32)
     assert bounded_brightness(result, to_perceptual(actor), everywhere(), nothing, IOD) is result
+
+
+def test_skin_as_bright_as_the_actors_around_a_shadow_it_cannot_trust_is_left_alone():
+    """The actor's eye region under a frown is shadowed and not skin by colour: the user's
+    lid there, as bright as the actor's cheeks, is no highlight. Neither the edge of what
+    the actor's skin reaches nor the shadow itself darkens it (a first version darkened
+    such a lid by up to 1.2 in ln lightness, in a patch with hard edges)."""
+    actor = skin_picture(0)
+    shadow = disk(40)
+    actor[shadow] = (actor[shadow] * 0.6).astype(np.uint8)
+    trusted = np.where(shadow, 0, 1).astype(np.float32)
+    result = to_perceptual(skin_picture(1))
+    out = bounded_brightness(result, to_perceptual(actor), everywhere(), trusted, IOD)
+    assert np.abs(lightness(out) - lightness(result)).max() < 0.02
