@@ -5,8 +5,9 @@ the user's own local contrast stays: a face filmed in dim directional light has 
 top under a shaded eye ring, and brightened to a flat-lit actor that cheek comes out whiter
 than any skin the actor's light gives (the pale crescents under d3.mp4's eyes, a window's
 stripe down s18.mp4's nose). :func:`bounded_brightness` measures the actor's skin lightness
-locally, the brightest of its skin within a tenth of the eyes' distance, and softly
-compresses the result's skin wherever it is brighter than that. Pure functions on arrays of one
+locally, the brightest of its skin within a tenth of the eyes' distance (and never less
+than its skin's mean over half of it), and softly compresses the result's skin wherever it
+is brighter than that. Pure functions on arrays of one
 box in the perceptual space of :mod:`.colorspace`.
 """
 
@@ -46,8 +47,9 @@ def bounded_brightness(result: np.ndarray, fixed: np.ndarray, user: np.ndarray, 
     lightness change smoothed over SHADING_SCALE, so that the skin's own fine detail is kept,
     and a pixel made darker takes on the colour of the skin around it that was not (by
     COLOUR_SCALE), as a highlight washes the skin's colour out. Nowhere is the bound below
-    the actor's own lightness there; where no skin of the actor's is that near, the result
-    is left as it is. ``share`` (0..1) scales the correction."""
+    the actor's own lightness there, nor below the mean of the actor's skin over WIDE_SCALE
+    (which alone bounds where no skin of the actor's is that near). ``share`` (0..1) scales
+    the correction."""
     if share <= 0 or not (actor >= 0.5).any() or user.sum() < 1:
         return result
     # everything but the colour's own detail is smooth: it is worked out at half size
