@@ -219,6 +219,8 @@ def run_graph_cli(graph: Graph, *, verbosity: int = 1, stats: bool = False, queu
     :func:`load_pipeline`).
     """
     pipeline = Pipeline(graph, queue_size=queue_size, record=record or graph.record, replay=replay)
+    for node in graph.nodes.values():
+        node.reporting = bool(report)
     console = Console(verbosity)
     pipeline.bus.subscribe(console)
     signals = {"count": 0}

@@ -87,6 +87,9 @@ class Node:
         self.shared = Shared()
         """What this node shares with the other nodes of its pipeline (the pipeline's own)."""
         self._figures: Callable[[], dict[str, Any]] | None = None
+        self.reporting = False
+        """Whether :meth:`report` will be asked for (``streamreen run --report``): a node whose
+        report grows with the run keeps it only then, so that a long live run stays bounded."""
 
     # -- negotiation -------------------------------------------------------------
     def check(self) -> None:
@@ -151,7 +154,8 @@ class Node:
         """Release resources. Always called once ``start`` succeeded, even after an error."""
 
     def report(self) -> dict[str, Any] | None:
-        """A JSON-ready summary of the run, written by ``streamreen run --report`` (None: none)."""
+        """A JSON-ready summary of the run, written by ``streamreen run --report`` (None: none).
+        Asked for only where ``self.reporting`` was set before the run."""
         return None
 
     # -- services ----------------------------------------------------------------

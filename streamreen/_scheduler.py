@@ -30,7 +30,7 @@ from ._frame import EOS, Frame
 from ._graph import Graph, latency_problem
 from ._node import Node, Shared
 from ._record import Recorder, Recording, check_record_folder, digest
-from ._stats import NodeStats, RunReport
+from ._stats import NodeStats, RunReport, keep_recent
 
 DEFAULT_QUEUE_SIZE = 4
 LIVE_QUEUE_SIZE = 2
@@ -532,10 +532,10 @@ class Pipeline:
         out = rt.node.process(frame, pad)
         if out is not None and not isinstance(out, Frame):
             out = list(out)
-        rt.stats.times.append(time.perf_counter() - start)
+        keep_recent(rt.stats.times, time.perf_counter() - start)
         if not rt.outputs:
             origin = frame.capture_time if frame.capture_time is not None else frame.born
-            self._latencies.append(time.monotonic() - origin)
+            keep_recent(self._latencies, time.monotonic() - origin)
             if self._recorder is not None:
                 self._recorder.output(rt.node.name, frame)
             elif self._replay is not None:

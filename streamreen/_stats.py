@@ -7,10 +7,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+KEPT = 10_000
+"""Timings kept per record: a long live run keeps its most recent ones, between ``KEPT`` and
+``2 * KEPT`` of them, so its memory stays bounded."""
+
+
+def keep_recent(values: list[float], value: float, kept: int = KEPT) -> None:
+    """Append ``value`` to ``values``; past ``2 * kept`` entries, drop all but the last ``kept``
+    (once in ``kept`` calls, so each call costs the same on average)."""
+    values.append(value)
+    if len(values) > 2 * kept:
+        del values[:-kept]
+
 
 @dataclass
 class NodeStats:
-    """What one node did: frames in and out, drops by reason, time per frame, queue peak."""
+    """What one node did: frames in and out, drops by reason, time per frame (in seconds, of
+    the most recent frames: see ``KEPT``), queue peak."""
 
     name: str
     type_name: str
@@ -39,8 +52,9 @@ class RunReport:
 
     nodes: list[NodeStats]
     latencies: list[float]
-    """End-to-end latency of every frame that reached a sink, in seconds (capture or source
-    emission to the end of the sink's processing)."""
+    """End-to-end latency of the frames that reached a sink, in seconds (capture or source
+    emission to the end of the sink's processing); of the most recent ones in a run of more
+    than ``KEPT`` frames."""
     elapsed: float
     interrupted: bool = False
     error: BaseException | None = None
@@ -66,7 +80,7 @@ class RunReport:
             mean, p95 = n.time_ms()
             rows.append(f"{n.name:<16} {n.type_name:<12} {n.frames_in:>7} {n.frames_out:>7} {n.dropped:>6} {mean:>8.2f} {p95:>8.2f} {n.queue_peak:>5}")
         p50, p95, mx = self.latency_ms()
-        rows.append(f"end-to-end latency: p50 {p50:.1f} ms, p95 {p95:.1f} ms, max {mx:.1f} ms over {len(self.latencies)} frames; declared lookahead {self.declared_latency_ms:.0f} ms")
+        rows.append(f"end-to-end latency: p50 {p50:.1f} ms, p95 {p95:.1f} ms, max {mx:.1f} ms over {len(self.latencies)}{' most recent' if len(self.latencies) >= KEPT else ''} frames; declared lookahead {self.declared_latency_ms:.0f} ms")
         reasons: Counter[str] = Counter()
         for n in self.nodes:
             for reason, count in n.drops.items():

@@ -783,3 +783,13 @@ def test_the_report_carries_the_declared_lookahead():
                                                    registry=reg)), timeout=QUICK)
     assert report.declared_latency_ms == pytest.approx(500.0)
     assert report.table().splitlines()[-1].endswith("; declared lookahead 500 ms")
+
+
+def test_a_record_of_timings_keeps_the_most_recent_within_twice_its_bound():
+    from streamreen._stats import keep_recent
+
+    values: list[float] = []
+    for k in range(1000):
+        keep_recent(values, float(k), kept=10)
+        assert len(values) <= 20
+    assert values[-1] == 999.0 and values == [float(k) for k in range(1000 - len(values), 1000)] and len(values) >= 10

@@ -33,6 +33,13 @@ def test_self_reenact(clip, tmp_path):
     assert clusters[-1]["end"] == 23 and all(c["start"] <= c["source_frame"] <= c["end"] for c in clusters)
 
 
+def test_run_report_writes_the_matchers_clusters(clip, tmp_path):
+    run_cli_ok = run_cli("run", str(PIPELINES / "reenact.yaml"), f"source={clip}", f"target={clip}", f"output={tmp_path / 'o.mp4'}",
+                         "--report", str(tmp_path / "r.json"), cwd=tmp_path, env={"STREAMREEN_CACHE": str(tmp_path / "cache")})
+    assert run_cli_ok.returncode == 0, run_cli_ok.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["clusters"][-1]["end"] == 23
+
+
 def test_preview_shows_three_pictures_side_by_side(clip, tmp_path):
     run(tmp_path, "preview.yaml", source=clip, target=clip, output=tmp_path / "p.mp4")
     with av.open(str(tmp_path / "p.mp4")) as c, av.open(str(clip)) as original:

@@ -194,6 +194,8 @@ class Matcher(DatabaseNode):
         # mean positions of C^(k-1), and each part's source frame selected for it
         self._previous: tuple[np.ndarray, dict[str, int]] | None = None
         self.clusters: list[dict[str, Any]] = []
+        """Every cluster's selection, for the ``report`` property or ``streamreen run --report``
+        (kept only when one is asked for, so that a long live run's memory does not grow)."""
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
         if frame.meta.get("cluster") is None:
@@ -243,7 +245,8 @@ class Matcher(DatabaseNode):
                 **self._selection_info(first)}
         if rest:
             info["mouth"] = self._selection_info(rest[0])
-        self.clusters.append(info)
+        if self.props.report or self.reporting:
+            self.clusters.append(info)
         out = []
         for f in frames:
             g = f.replace()

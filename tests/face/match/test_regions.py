@@ -163,3 +163,17 @@ def test_the_mouths_selection_follows_and_the_eyes_stays(database, tmp_path):
     assert [f.meta["selection"]["mouth"]["source_frame"] for f in out][6:] == [1] * 6
     whole = run_node(Matcher, _target_frames(ex), {"db": str(path), "regions": "whole"})
     assert "mouth" not in whole[0].meta["selection"]
+
+
+def test_the_clusters_are_kept_for_a_report_only(database):
+    """A live run of hours must not grow with the record a report would need."""
+    from streamreen.testing import make_node
+
+    path, ex = database
+    quiet = make_node(Matcher, {"db": str(path)})
+    run_node(quiet, _target_frames(ex))
+    assert quiet.clusters == []
+    asked = make_node(Matcher, {"db": str(path)})
+    asked.reporting = True  # streamreen run --report
+    run_node(asked, _target_frames(ex))
+    assert [c["start"] for c in asked.report()["clusters"]] == [0, 3, 6, 9]
