@@ -5,7 +5,9 @@ process, the per-task overhead, and what that says about 1,000 targets on many m
 
 1. Four reenactments of the shared clips (two sources, two targets each), run one after
    another in this process, then as one batch on a local Ray: the speed-up (target 1.7x on
-   2 cores). Each starts with an empty database cache, so each builds the two databases.
+   2 cores), and the ceiling any batch of them has here: the sequential run's CPU time
+   spread over every core (a single run's threads already use more than one). Each starts
+   with an empty database cache, so each builds the two databases.
 2. The per-task overhead: 40 one-frame pipelines as tasks one at a time, against the same
    in this process; and the driver's validation time per job.
 3. A long target (d10.mp4 looped to over 2 minutes) reenacted in one process and with
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -63,14 +66,21 @@ def with_cache(folder: Path) -> None:
     os.environ["STREAMREEN_CACHE"] = str(folder)
 
 
-def sequential(videos: Path, folder: Path) -> float:
-    """The four jobs one after another in this process (databases kept in memory between)."""
+def sequential(videos: Path, folder: Path) -> tuple[float, float]:
+    """The four jobs one after another in this process (databases kept in memory between):
+    (wall-clock seconds, CPU seconds of all its threads)."""
     with_cache(folder / "cache-seq")
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), cpu_seconds()
     for source, target in PAIRS:
         params = {"source": f"{videos / source}.mp4", "target": f"{videos / target}.mp4", "output": str(folder / f"seq-{source}-{target}.mp4")}
         Pipeline(load_pipeline(REENACT, params)).run()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, cpu_seconds() - cpu
+
+
+def cpu_seconds() -> float:
+    """User and system CPU time of this process so far, all threads."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def batch(videos: Path, folder: Path) -> dict[str, float]:
@@ -208,12 +218,15 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench-batch-") as tmp:
         folder = Path(tmp)
         figures["load_before"] = load()
-        figures["sequential_s"] = seq = sequential(args.videos, folder)
+        seq, cpu = sequential(args.videos, folder)
+        figures["sequential_s"], figures["sequential_cpu_s"] = seq, cpu
         figures["load_after_sequential"] = load()
         figures["batch"] = b = batch(args.videos, folder)
         figures["load_after_batch"] = load()
         figures["speedup_jobs"] = seq / b["jobs_s"]
         figures["speedup_with_ray_start"] = seq / (b["jobs_s"] + b["ray_start_s"])
+        # the work's CPU time spread evenly over every core: no batch of it can be faster
+        figures["speedup_ceiling"] = seq / (cpu / (os.cpu_count() or 1))
         print(json.dumps(figures, indent=1), flush=True)
         figures["overhead"] = o = overhead(folder)
         print(json.dumps(o, indent=1), flush=True)

@@ -99,7 +99,7 @@ def endurance(pipeline_file: Path, params: dict[str, str], minutes: float, brows
             drops = sum(sum(n["drops"].values()) for n in fig["nodes"])
             p95 = fig["latency_ms"]["p95"] if fig["latency_ms"] else None
             samples.append({"t": round(time.monotonic() - t0, 1), "rss_kb": rss_kb(), "p95_ms": p95, "drops": drops,
-                            "done": fig["done"]})
+                            "done": fig["done"], "by_node": {n["name"]: n["drops"] for n in fig["nodes"] if n["drops"]}})
             print(json.dumps(samples[-1]), flush=True)
     finally:
         pipeline.request_stop()

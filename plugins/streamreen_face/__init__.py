@@ -11,6 +11,10 @@ plugin.
 
 from __future__ import annotations
 
+import os
+
+import cv2
+
 from streamreen import Registry
 
 from .match.nodes import Clusterer, Features, Matcher
@@ -26,6 +30,12 @@ __all__ = ["NODES", "register"]
 
 
 def register(registry: Registry) -> None:
-    """Add every node of this plugin to ``registry``."""
+    """Add every node of this plugin to ``registry``, and have OpenCV's functions run on one
+    thread unless ``OPENCV_FOR_THREADS_NUM`` sets their number: the pipeline's node threads
+    already share the cores, and OpenCV's own pool on top of them made a reenactment on two
+    cores take 15% more CPU time and 7% more wall-clock time (benchmarks/NOTES.md, "OpenCV's
+    threads under the node threads")."""
+    if "OPENCV_FOR_THREADS_NUM" not in os.environ:
+        cv2.setNumThreads(1)
     for node in NODES:
         registry.add(node, origin="streamreen_face")
