@@ -5,9 +5,8 @@ process, the per-task overhead, and what that says about 1,000 targets on many m
 
 1. Four reenactments of the shared clips (two sources, two targets each), run one after
    another in this process, then as one batch on a local Ray: the speed-up (target 1.7x on
-   2 cores), and the ceiling any batch of them has here: the sequential run's CPU time
-   spread over every core (a single run's threads already use more than one). Each starts
-   with an empty database cache, so each builds the two databases.
+   2 cores), and the CPU time of the sequential run (its node threads use more than one
+   core). Each starts with an empty database cache, so each builds the two databases.
 2. The per-task overhead: 40 one-frame pipelines as tasks one at a time, against the same
    in this process; and the driver's validation time per job.
 3. A long target (d10.mp4 looped to over 2 minutes) reenacted in one process and with
@@ -225,8 +224,6 @@ def main() -> int:
         figures["load_after_batch"] = load()
         figures["speedup_jobs"] = seq / b["jobs_s"]
         figures["speedup_with_ray_start"] = seq / (b["jobs_s"] + b["ray_start_s"])
-        # the work's CPU time spread evenly over every core: no batch of it can be faster
-        figures["speedup_ceiling"] = seq / (cpu / (os.cpu_count() or 1))
         print(json.dumps(figures, indent=1), flush=True)
         figures["overhead"] = o = overhead(folder)
         print(json.dumps(o, indent=1), flush=True)
