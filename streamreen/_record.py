@@ -174,7 +174,7 @@ class Recording:
         """True when the recorded run lost frame ``index`` at ``node``'s ``pad``: by
         lateness (``late``), or else in a full queue."""
         reason = self.drops.get((node, pad, index))
-        return reason is not None and (reason == "late") == late
+        return reason is not None and reason.startswith("late") == late
 
     def frames(self, source: str) -> Iterator[Frame]:
         """The frames ``source`` emitted, in order."""

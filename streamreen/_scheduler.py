@@ -7,8 +7,12 @@ compresses frame t, the decoder already decodes t+1. Every link has a bounded qu
 * file mode: ``block`` on every link: nothing is lost, a slow node slows its upstream;
 * live mode (any source is live): links out of a live source default to ``drop-oldest``, so
   the source never waits, and a frame older than the latency budget (``max_latency_ms``,
-  measured from its capture time) is dropped before a node spends time on it. Every drop is
-  counted per node and reason and posted on the bus.
+  measured from its capture time) is dropped before a node spends time on it ("late"). So
+  is a frame that cannot reach the output in time: its age plus the median time the last
+  frames took from this node to a sink is over the budget ("late (expected)"). A pipeline
+  that falls behind so drops frames where they come in, before they cost the nodes after,
+  and catches up, instead of spending its time on frames that its last node then throws
+  away. Every drop is counted per node and reason and posted on the bus.
 
 Nodes are started in the calling thread in topological order before any frame moves and
 stopped there after every thread has ended, so ``start``/``stop`` never race ``process``.
@@ -35,6 +39,8 @@ from ._stats import NodeStats, RunReport, keep_recent
 DEFAULT_QUEUE_SIZE = 4
 LIVE_QUEUE_SIZE = 2
 JOIN_TIMEOUT = 10.0
+EXPECT_FRAMES = 15  # recent frames whose time from a node to a sink predicts the next one's
+EXPECT_FRESH_S = 1.0  # a prediction older than this is not trusted: the next frame goes through and is timed
 STALL_TIMEOUT = 10.0  # after a stop request, seconds without any frame moving before giving up
 ABORT_GRACE = 1.0  # after an abort, seconds the nodes get to leave their current call before the run leaves without them
 
@@ -116,6 +122,10 @@ class _Runtime:
         self.thread: threading.Thread | None = None
         self.finished = threading.Event()  # the thread's work is done (it may still be exiting)
         self.started = False
+        self.entered: dict[int, float] = {}  # live: frame index -> when this node began on it
+        self.entered_lock = threading.Lock()
+        self.to_sink: deque[float] = deque(maxlen=EXPECT_FRAMES)  # seconds from here to a sink's end, recent frames
+        self.reached = float("-inf")  # when a frame from here last reached a sink
 
 
 class Pipeline:
@@ -207,7 +217,20 @@ class Pipeline:
         for link in self.graph.links:
             if link.dst in runtimes:
                 runtimes[link.src].outputs.append((runtimes[link.dst], link.dst_pad))
+        self._upstream = {name: self._filters_before(runtimes, name) for name, rt in runtimes.items() if not rt.outputs}
         return runtimes
+
+    def _filters_before(self, runtimes: dict[str, _Runtime], sink: str) -> list[_Runtime]:
+        """The nodes with an input and an output from which frames flow into ``sink``."""
+        seen: set[str] = set()
+        todo = [link.src for link in self.graph.inputs_of(sink)]
+        while todo:
+            name = todo.pop()
+            if name in seen or name not in runtimes:
+                continue
+            seen.add(name)
+            todo += [link.src for link in self.graph.inputs_of(name)]
+        return [runtimes[n] for n in seen if runtimes[n].inbox is not None]
 
     def _poster(self, name: str):
         def post(kind: str, text: str, data: dict[str, Any]) -> None:
@@ -508,23 +531,54 @@ class Pipeline:
                     continue
                 rt.stats.frames_in += 1
                 rt.current = item.index
-                if self._late(rt, pad, item, budget):
-                    self._drop(rt, "late", item, pad)
+                late = self._late(rt, pad, item, budget)
+                if late is not None:
+                    if not rt.outputs:
+                        self._reached(rt, item.index)  # late, but it tells how long frames take to get here
+                    self._drop(rt, late, item, pad)
                     continue
+                if budget is not None and rt.outputs:
+                    self._entering(rt, item.index)
                 self._emit(rt, self._process(rt, item, pad))
         except _Aborted:
             pass
         except BaseException as exc:
             self._fail(rt, exc)
 
-    def _late(self, rt: _Runtime, pad: str, frame: Frame, budget: float | None) -> bool:
-        """Whether a frame is dropped for lateness before ``process``: older than the budget,
-        or, in a replay, dropped so in the recording."""
+    def _late(self, rt: _Runtime, pad: str, frame: Frame, budget: float | None) -> str | None:
+        """Why a frame is dropped for lateness before ``process`` ("late": older than the
+        budget; "late (expected)": it would reach a sink after it, by the recent frames' time
+        from here), or, in a replay, because the recording dropped it so; None: it goes on."""
         if self._replay is not None:
-            return self._replay.dropped(rt.node.name, pad, frame.index, late=True)
+            return "late" if self._replay.dropped(rt.node.name, pad, frame.index, late=True) else None
         if budget is None or not rt.node.drop_late or frame.capture_time is None:
-            return False
-        return time.monotonic() - frame.capture_time > budget
+            return None
+        now = time.monotonic()
+        age = now - frame.capture_time
+        if age > budget:
+            return "late"
+        if rt.outputs and rt.to_sink and now - rt.reached < EXPECT_FRESH_S:
+            ahead = sorted(rt.to_sink)[len(rt.to_sink) // 2]
+            if age + ahead > budget:
+                return "late (expected)"
+        return None
+
+    @staticmethod
+    def _entering(rt: _Runtime, index: int) -> None:
+        with rt.entered_lock:
+            rt.entered[index] = time.monotonic()
+            if len(rt.entered) > 8 * EXPECT_FRAMES:  # frames dropped after this node never reach a sink
+                del rt.entered[next(iter(rt.entered))]
+
+    def _reached(self, sink: _Runtime, index: int) -> None:
+        """Frame ``index`` reached ``sink``: each node it came through learns how long that took."""
+        now = time.monotonic()
+        for rt in self._upstream.get(sink.node.name, ()):
+            with rt.entered_lock:
+                began = rt.entered.pop(index, None)
+            if began is not None:
+                rt.to_sink.append(now - began)
+                rt.reached = now
 
     def _process(self, rt: _Runtime, frame: Frame, pad: str) -> Any:
         """One ``process`` call, timed; at a sink, the frame's end-to-end latency recorded."""
@@ -536,6 +590,8 @@ class Pipeline:
         if not rt.outputs:
             origin = frame.capture_time if frame.capture_time is not None else frame.born
             keep_recent(self._latencies, time.monotonic() - origin)
+            if self.live and frame.capture_time is not None:
+                self._reached(rt, frame.index)
             if self._recorder is not None:
                 self._recorder.output(rt.node.name, frame)
             elif self._replay is not None:

@@ -793,3 +793,24 @@ def test_a_record_of_timings_keeps_the_most_recent_within_twice_its_bound():
         keep_recent(values, float(k), kept=10)
         assert len(values) <= 20
     assert values[-1] == 999.0 and values == [float(k) for k in range(1000 - len(values), 1000)] and len(values) >= 10
+
+
+def test_a_frame_that_cannot_reach_the_output_in_time_is_dropped_where_it_comes_in():
+    """80 ms of work after the first node, against a 60 ms budget: every frame would be late
+    at the sink. Once the first frames have shown it, the first node drops them ("late
+    (expected)") and the slow node is spared them, but for one a second that is let through
+    to time the way again."""
+    graph = launch_pipeline("testsrc live=true count=60 width=16 height=8 ! identity name=first "
+                            "! identity name=slow sleep=80 ! nullsink name=out")
+    report = run_pipeline(Pipeline(graph, max_latency_ms=60), timeout=QUICK)
+    first, slow, out = (next(n for n in report.nodes if n.name == name) for name in ("first", "slow", "out"))
+    assert first.drops["late (expected)"] >= 40, report.table()
+    assert slow.frames_in <= 10, report.table()  # the first frames, and about one a second after them
+    assert out.frames_out == 0 and out.drops["late"] == slow.frames_out
+
+
+def test_frames_that_reach_the_output_in_time_are_not_dropped_for_what_is_expected():
+    graph = launch_pipeline("testsrc live=true count=30 width=16 height=8 ! identity name=first ! identity sleep=10 ! nullsink")
+    report = run_pipeline(Pipeline(graph, max_latency_ms=500), timeout=QUICK)
+    assert report.dropped == 0, report.table()
+    assert len(report.latencies) == 30
