@@ -123,7 +123,7 @@ class _Runtime:
         self.finished = threading.Event()  # the thread's work is done (it may still be exiting)
         self.started = False
         self.entered: dict[int, float] = {}  # live: frame index -> when this node began on it
-        self.entered_lock = threading.Lock()
+        self.entered_lock = threading.Lock()  # entered, to_sink: this node's thread and the sinks' share them
         self.to_sink: deque[float] = deque(maxlen=EXPECT_FRAMES)  # seconds from here to a sink's end, recent frames
         self.reached = float("-inf")  # when a frame from here last reached a sink
 
@@ -557,9 +557,10 @@ class Pipeline:
         age = now - frame.capture_time
         if age > budget:
             return "late"
-        if rt.outputs and rt.to_sink and now - rt.reached < EXPECT_FRESH_S:
-            ahead = sorted(rt.to_sink)[len(rt.to_sink) // 2]
-            if age + ahead > budget:
+        if rt.outputs and now - rt.reached < EXPECT_FRESH_S:
+            with rt.entered_lock:
+                recent = sorted(rt.to_sink)
+            if recent and age + recent[len(recent) // 2] > budget:
                 return "late (expected)"
         return None
 
@@ -576,9 +577,9 @@ class Pipeline:
         for rt in self._upstream.get(sink.node.name, ()):
             with rt.entered_lock:
                 began = rt.entered.pop(index, None)
-            if began is not None:
-                rt.to_sink.append(now - began)
-                rt.reached = now
+                if began is not None:
+                    rt.to_sink.append(now - began)
+                    rt.reached = now
 
     def _process(self, rt: _Runtime, frame: Frame, pad: str) -> Any:
         """One ``process`` call, timed; at a sink, the frame's end-to-end latency recorded."""
