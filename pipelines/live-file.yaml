@@ -10,7 +10,7 @@ params:
   kappa: {default: 1.0, help: "weight of the expression distance in the matching (not in the paper; 0 = the paper's metric)"}
   regions: {default: whole, help: "one source frame per cluster for the whole face (live default: split costs a second selection and warp, which 2 cores cannot afford at 30 fps; docs/live.md), or split: one for the eyes and brows, one for the mouth (not in the paper; docs/matching.md)"}
   gaze: {default: 0.5, help: "weight of the iris-position distance in the eyes' selection (not in the paper; 0 = none)"}
-  mouth: {default: user, help: "user: the selected source frame's mouth interior; actor: the actor's own teeth and tongue inside the user's lips (not in the paper)"}
+  mouth: {default: actor, help: "actor: the actor's own teeth and tongue inside the user's lips, as the actor's mouth moves (not in the paper; a blind review preferred it on every pair where it saw a difference, docs/results.md); user: the selected source frame's mouth interior"}
   dissolve: {default: 5, help: "frames over which a change of selection is spread at least (1 = the paper's interpolation)"}
   db: {help: "the user's source database (.srcdb)"}
   input: {help: the video played as if it were a camera}

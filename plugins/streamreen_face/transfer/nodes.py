@@ -34,7 +34,7 @@ class WarperProps(DbProps):
     seam_iod: float = prop(0.0, min=0, doc="seam=skin: find the seam on the face scaled so its eyes are at most this many px apart, then scale it back (cheaper: the cost falls with the square of the scale); 0: at full size")
     wait: int = prop(30, min=1, doc="frames a frame may wait for the next cluster centre's selection; then the previous one serves alone")
     dissolve: int = prop(5, min=1, doc="frames over which a change of selection is spread at least: the paper's in-between interpolation averaged over that many frames (1: the paper's)")
-    mouth: str = prop("user", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: the selected source frame's, or the actor's own (not in the paper)")
+    mouth: str = prop("actor", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: actor, the actor's own, so that it does what the actor's mouth does (not in the paper); user, the selected source frame's, as the paper's texture transfer gives")
     lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
     eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
     irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.15 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
