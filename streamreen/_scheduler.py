@@ -9,10 +9,9 @@ compresses frame t, the decoder already decodes t+1. Every link has a bounded qu
   the source never waits, and a frame older than the latency budget (``max_latency_ms``,
   measured from its capture time) is dropped before a node spends time on it ("late"). So
   is a frame that cannot reach the output in time: its age plus the median time the last
-  frames took from this node to a sink is over the budget ("late (expected)"). A pipeline
-  that falls behind so drops frames where they come in, before they cost the nodes after,
-  and catches up, instead of spending its time on frames that its last node then throws
-  away. Every drop is counted per node and reason and posted on the bus.
+  frames took from this node to a sink is over the budget ("late (expected)"), so that the
+  nodes after it spend no time on a frame the output would drop. Every drop is counted per
+  node and reason and posted on the bus.
 
 Nodes are started in the calling thread in topological order before any frame moves and
 stopped there after every thread has ended, so ``start``/``stop`` never race ``process``.
