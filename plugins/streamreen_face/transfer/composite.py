@@ -55,7 +55,9 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     then a Laplacian-pyramid blend whose finest mask is the seam feathered inward by
     ``feather`` px, the actor's non-skin inside the seam filled with its skin so that it
     cannot come back in the coarse bands; the result is handed over to that filled actor by
-    the same mask and cut to the seam, so nothing outside the seam changes.
+    the same mask and cut to the seam, so nothing outside the seam changes, except where the
+    seam's edge crosses an occluder of the actor's (hair over a temple): there it is
+    feathered inward to the actor's own pixels (:func:`_handed_over`).
 
     A transfer that carries ``kept`` ((h, w) bool over its box, outside its seam: the
     actor's glasses rims) has it cut out of the composite, the target showing there.
@@ -165,6 +167,9 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
         widths = [min(feather * 2 ** k, 0.5 * iod) for k in range(levels + 1)]
         solved_f = laplacian_blend(user, under, inward_masks(seam, widths), levels)
         alpha = seam.astype(np.float32)
+        if skin is not None:
+            occluders = boxed(occluders_outside(transfer["seam"] > 0, skin[1], feather), bool)
+            alpha = _handed_over(alpha, skin_actor == 0, occluders, feather)
     if skin is not None and perceptual and highlights > 0:
         lit_user, lit_actor = ((seam * boxed(transfer["lit"][0]), boxed(transfer["lit"][1])) if transfer.get("lit") is not None
                                else (users * shade_user, skin_actor * shade_actor))
@@ -187,6 +192,34 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     result = image.copy()
     result[region] = mixed
     return result
+
+
+def _handed_over(alpha: np.ndarray, not_skin: np.ndarray, occluders: np.ndarray, feather: float) -> np.ndarray:
+    """(h, w) float32: the seam's hard ``alpha`` (h, w) float32 feathered inward over
+    ``feather`` px where the seam's edge crosses an occluder of the actor's: something that is
+    not skin on the edge (``not_skin`` (h, w) bool, as the multiband blend's actor side counts
+    it) next to ``occluders`` (h, w) bool, the actor's non-skin outside the seam (hair over a
+    temple; see :func:`occluders_outside`). Inside the seam the blend has it filled with skin,
+    and a hard cut would show the fill as a straight pale edge against it. Elsewhere (the
+    actor's skin, or a raised brow's tip or an eyeliner wing that crosses the edge) the cut
+    stays hard, so that none of them comes back inside."""
+    seam = alpha > 0
+    edge = seam & ~(cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    crossing = edge & not_skin & (cv2.dilate(occluders.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    if feather <= 0 or not crossing.any():
+        return alpha
+    near = cv2.distanceTransform((~crossing).astype(np.uint8), cv2.DIST_L2, 3)
+    share = np.clip(1 - near / feather, 0, 1).astype(np.float32)
+    return alpha + share * (_feathered(seam, feather, inward=True) - alpha)
+
+
+def occluders_outside(seam: np.ndarray, skin: np.ndarray, thickness: float) -> np.ndarray:
+    """(h, w) bool: the pixels outside ``seam`` (h, w) bool whose actor skin likelihood
+    ``skin`` (h, w) float32 is under one half, in patches at least ``thickness`` px across
+    (an opening by a disc): hair or a hand, not a brow's tip or a lash that passes the seam."""
+    reach = 2 * int(np.ceil(thickness / 2)) + 1
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (reach, reach))
+    return cv2.morphologyEx(((skin < 0.5) & ~seam).astype(np.uint8), cv2.MORPH_OPEN, disc) > 0
 
 
 def exchanged_shading(guide: np.ndarray, fixed: np.ndarray, user: np.ndarray, actor: np.ndarray, sigma: float,

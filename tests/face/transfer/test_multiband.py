@@ -100,3 +100,25 @@ def test_inside_the_seam_the_users_detail_and_none_of_the_actors_features():
     ring = (cv2.dilate(freckles, np.ones((9, 9), np.uint8)) > 0) & (freckles == 0)
     contrast = lambda im: grey(im)[ring].mean() - grey(im)[freckles > 0].mean()  # noqa: E731
     assert contrast(with_marks) > 0.7 * contrast(user), f"freckles {contrast(with_marks):.1f} against the user's {contrast(user):.1f}"
+
+
+def test_the_seams_edge_is_the_actors_own_where_the_actor_is_not_skin():
+    """Where the region's boundary runs through something of the actor's that is not skin
+    (hair over the temples), the composite hands over to the actor's own pixels: the
+    actor's side of the pyramid has that hair filled with skin, and a hard cut at the
+    boundary showed the fill as a pale patch with a straight edge (on d3.mp4 onto d10.mp4,
+    2026-12-18: 108 grey levels at the 90th percentile of the boundary's inner ring)."""
+    actor, points, _ = actor_with_marks()
+    user = user_picture(box_of_face()[0])
+    seam = transfer_of(user, actor, points)["seam"] > 0
+    edge = seam & ~(cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    hair = np.zeros(seam.shape, bool)
+    hair[:, : int(points[0, 0]) + 12] = True  # a dark lock down one side, over the seam's edge
+    hair[:, int(points[16, 0]) - 12:] = True
+    actor = actor.copy()
+    actor[hair] = (40, 30, 25)
+    out = composite(actor, transfer_of(user, actor, points), blend="multiband")
+    on_edge = edge & hair
+    assert on_edge.sum() > 20
+    jump = np.abs(out.astype(int) - actor.astype(int)).max(2)[on_edge]
+    assert np.percentile(jump, 99) <= 8, f"the seam's edge departs from the actor's hair by up to {jump.max()} grey levels"
