@@ -37,7 +37,7 @@ class WarperProps(DbProps):
     mouth: str = prop("actor", choices=("user", "actor"), doc="whose mouth interior (teeth, tongue) shows inside the user's lips: actor, the actor's own, so that it does what the actor's mouth does (not in the paper); user, the selected source frame's, as the paper's texture transfer gives")
     lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
     eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
-    irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.15 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
+    irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.2 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
