@@ -16,6 +16,7 @@ from ..srcdb.nodes import DatabaseNode, DbProps
 from .composite import BLENDS, composite
 from .face import GLASSES, LIPS, RING_SCALES, SEAMS, Reference, transfer_face
 from .masks import seam_mask
+from .lip_edges import lower_lip_edges
 from .lips import teeth_shown
 from .mouth import lay_interior
 from .shape_transfer import dissolve_weights, smoothed_target
@@ -38,6 +39,7 @@ class WarperProps(DbProps):
     lips: str = prop("actor", choices=LIPS, doc="actor: the inner lips open as far as the actor's and close where they close, with the actor's crease (transfer/lips.py; not in the paper); paper: the shape transfer's gap")
     eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
     irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.2 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
+    lower_lip: str = prop("colour", choices=("colour", "landmarks"), doc="colour: each source frame's outer lower-lip landmarks are moved to where its lip's redness gives way to the chin's (transfer/lip_edges.py; not in the paper), so that a full lower lip is not carried onto the chin; landmarks: dlib's as tracked")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
@@ -83,6 +85,8 @@ class Warper(DatabaseNode):
         self._centres: dict[int, tuple[int, int]] = {}  # cluster centre frame -> database positions of the eyes' and the mouth's selection
         self._image = lru_cache(maxsize=8)(db.image)
         self._teeth = lru_cache(maxsize=256)(lambda pos: teeth_shown(self._image(pos), db.landmarks[pos]))
+        edges = self.props.lower_lip == "colour"
+        self._points = lru_cache(maxsize=256)(lambda pos: lower_lip_edges(self._image(pos), db.landmarks[pos]) if edges else db.landmarks[pos])
         self._rims: tuple[tuple[Any, Any], float | None] = ((None, None), None)  # (shot, face id), its rim evidence
 
     def process(self, frame: Frame, pad: str) -> list[Frame]:
@@ -148,10 +152,10 @@ class Warper(DatabaseNode):
         for c, b in dissolve_weights(t, sorted(self._centres), p.dissolve).items():
             weights[self._centres[c]] = weights.get(self._centres[c], 0.0) + b
         chosen = list(weights.items())
-        sources = [(self.db.landmarks[eyes], self._image(eyes), b) for (eyes, _), b in chosen]
+        sources = [(self._points(eyes), self._image(eyes), b) for (eyes, _), b in chosen]
         mouth_sources = None
         if any(eyes != mouth for (eyes, mouth), _ in chosen):
-            mouth_sources = [(self.db.landmarks[mouth], self._image(mouth), b) for (_, mouth), b in chosen]
+            mouth_sources = [(self._points(mouth), self._image(mouth), b) for (_, mouth), b in chosen]
         track = (frame.meta.get("shot"), frame.meta.get("face_id"))
         before = self._rims[1] if self._rims[0] == track else None
         done = transfer_face(frame.image, target, landmarks, sources, self._reference, p.w_nr, p.seam,
