@@ -137,3 +137,32 @@ def test_the_blender_hands_its_socket_detail_and_highlight_shares_on(sockets, de
     frame.meta["transfer"] = {"seam": np.ones((8, 8), np.uint8)}
     blender.process(frame, "sink")
     assert len(seen) == 1 and seen[0][-3:] == (sockets, detail, highlights)
+
+
+@pytest.mark.parametrize("lower_lip", ["colour", "landmarks"])
+def test_the_warper_finds_the_source_frames_lower_lip_only_with_lower_lip_colour(scene, lower_lip, monkeypatch):
+    """lower_lip=colour: the source frame's landmarks go through transfer/lip_edges.py once
+    (cached), and what it returns is what the transfer warps from."""
+    from streamreen_face.transfer import nodes as transfer_nodes
+
+    calls, handed = [], []
+    moved = scene.user + np.float32(0.25)
+
+    def edges(picture, points):
+        calls.append(points)
+        return moved
+
+    real = transfer_nodes.transfer_face
+
+    def spy(*args, **kwargs):
+        handed.append(args[3][0][0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(transfer_nodes, "lower_lip_edges", edges)
+    monkeypatch.setattr(transfer_nodes, "transfer_face", spy)
+    out = warped_frames(scene, monkeypatch, WarperProps(source="user.mp4", seam="paper", lower_lip=lower_lip), scene.actor, 3)
+    assert len(out) == 3 and len(handed) == 3
+    if lower_lip == "colour":
+        assert len(calls) == 1 and all(np.array_equal(h, moved) for h in handed)
+    else:
+        assert not calls and all(np.array_equal(h, scene.user) for h in handed)
