@@ -148,7 +148,7 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
             # seam: in both pictures, what is not skin there (the actor's brow or glasses,
             # the user's hair) is filled from the skin around it, so that neither enters
             # the face (inside the seam the guide is left as it is)
-            band = seam ^ cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            band = _inner_edge(seam)
             near = cv2.dilate(band.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
             skin_user = boxed(skin[0])
             fixed = _skin_filled(fixed, near & (skin_actor < 0.5), skin_actor * (skin_actor >= 0.5), float(transfer["scale"]))
@@ -194,6 +194,11 @@ def composite(image: np.ndarray, transfer: dict[str, Any], feather: float = 9.0,
     return result
 
 
+def _inner_edge(seam: np.ndarray) -> np.ndarray:
+    """(h, w) bool: the pixels of ``seam`` (h, w) bool with a neighbour (of 8) outside it."""
+    return seam & ~(cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+
+
 def _handed_over(alpha: np.ndarray, not_skin: np.ndarray, occluders: np.ndarray, feather: float) -> np.ndarray:
     """(h, w) float32: the seam's hard ``alpha`` (h, w) float32 feathered inward over
     ``feather`` px where the seam's edge crosses an occluder of the actor's: something that is
@@ -204,7 +209,7 @@ def _handed_over(alpha: np.ndarray, not_skin: np.ndarray, occluders: np.ndarray,
     actor's skin, or a raised brow's tip or an eyeliner wing that crosses the edge) the cut
     stays hard, so that none of them comes back inside."""
     seam = alpha > 0
-    edge = seam & ~(cv2.erode(seam.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    edge = _inner_edge(seam)
     crossing = edge & not_skin & (cv2.dilate(occluders.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
     if feather <= 0 or not crossing.any():
         return alpha
