@@ -41,6 +41,7 @@ params:
   lips: {default: actor, help: "warper: actor: the inner lips open as far as the actor's and close where they close; paper: the shape transfer's gap (docs/transfer.md)"}
   eyelids: {default: actor, help: "warper: actor: the eyes shut where the actor's shut, with the actor's lash line; paper: the shape transfer's lids (docs/transfer.md)"}
   irises: {default: actor, help: "warper: actor: the user's irises moved along each eye to where the actor's look; paper: where the selected frames' look (docs/transfer.md)"}
+  align: {default: landmarks, help: "warper: landmarks: the mixed source frames as warped (paper; live default: the flow costs the warper about 5 ms a frame); flow: each moved along its optical flow onto the layout their weights average to, so a feature the landmarks do not pin is not drawn twice"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
   shading: {default: 0.5, help: "blender: the user's coarse shading, a low-pass of this many inter-ocular distances, is exchanged for the actor's; 0 = the user's own (the paper)"}
   sockets: {default: 0.5, help: "blender: this share of the user's finer shading around the eyes is exchanged for the actor's, so that dark sockets and rings do not come along whole; 0 = the user's own (not in the paper)"}
@@ -52,7 +53,7 @@ nodes:
   feat: {type: features, db: "${db}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", report: "${report}", kappa: "${kappa}", regions: "${regions}", gaze: "${gaze}"}
-  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}", irises: "${irises}"}
+  warp: {type: warper, db: "${db}", wait: "${wait}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}", irises: "${irises}", align: "${align}"}
   blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}", detail: "${detail}", highlights: "${highlights}"}
   split: {type: tee}
   view: {type: udpsink, port: "${port}", synthetic: true, watermark: "${watermark}"}

@@ -27,6 +27,7 @@ params:
   glasses: {default: auto, help: "warper, seam=skin: auto keeps the actor's glasses rims on top of the new face where the faces of a track are found to wear them; keep: on every frame; ignore: not looked for (docs/transfer.md)"}
   lips: {default: actor, help: "warper: actor: the inner lips open as far as the actor's and close where they close; paper: the shape transfer's gap (docs/transfer.md)"}
   eyelids: {default: actor, help: "warper: actor: the eyes shut where the actor's shut, with the actor's lash line; paper: the shape transfer's lids (docs/transfer.md)"}
+  align: {default: flow, help: "warper: flow: the mixed source frames moved along their optical flow onto the layout their weights average to, so a feature the landmarks do not pin is not drawn twice (not in the paper); landmarks: mixed as warped (paper)"}
   lower_lip: {default: colour, help: "warper: colour: each source frame's outer lower-lip landmarks moved to its lip's edge by colour, so a full lower lip is not carried onto the chin (not in the paper); landmarks: dlib's as tracked"}
   irises: {default: actor, help: "warper: actor: the user's irises moved along each eye to where the actor's look; paper: where the selected frames' look (docs/transfer.md)"}
   blend: {default: poisson, help: "blender: poisson (the paper's Poisson blend) or multiband (the user's face moved to the actor's skin colours, then a Laplacian-pyramid blend; docs/transfer.md)"}
@@ -40,7 +41,7 @@ nodes:
   feat: {type: features, db: "${db}", source: "${source}"}
   cluster: {type: clusterer, window: "${window}"}
   match: {type: matcher, db: "${db}", source: "${source}", report: "${report}", kappa: "${kappa}", regions: "${regions}", gaze: "${gaze}"}
-  warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}", irises: "${irises}", lower_lip: "${lower_lip}"}
+  warp: {type: warper, db: "${db}", source: "${source}", w_nr: "${w_nr}", mouth: "${mouth}", dissolve: "${dissolve}", seam: "${seam}", glasses: "${glasses}", lips: "${lips}", eyelids: "${eyelids}", irises: "${irises}", lower_lip: "${lower_lip}", align: "${align}"}
   blend: {type: blender, blend: "${blend}", shading: "${shading}", sockets: "${sockets}", detail: "${detail}", highlights: "${highlights}"}
   enc: {type: encoder, location: "${output}", crf: "${crf}", synthetic: true, watermark: "${watermark}"}
 links:

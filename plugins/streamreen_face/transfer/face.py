@@ -19,6 +19,7 @@ from .irises import follow_gaze
 from .region import COLOURED_GROUPS, eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
 from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
+from .morph import lip_hold, morphed_mix
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
 from .warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
@@ -26,6 +27,7 @@ from .warp import TriangleRaster, triangle_affines, triangulate, warp, with_ring
 SEAMS = ("skin", "paper")
 GLASSES = ("auto", "keep", "ignore")
 LIPS = ("actor", "paper")
+ALIGNS = ("flow", "landmarks")
 RING_SCALES = {"skin": 1.6, "paper": 1.25}  # the skin seam may run up the forehead: the warp must reach it
 
 
@@ -66,7 +68,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
                   w_nr: float, seam: str = "skin", *, mouth_sources: list[tuple[np.ndarray, np.ndarray, float]] | None = None,
                   mouth_actor: bool = False, seam_iod: float = 0.0, glasses: str = "auto",
                   rims_before: float | None = None, lips: str = "paper", teeth_of: list[float] | None = None,
-                  eyelids: str = "paper", irises: str = "paper") -> tuple[np.ndarray, dict[str, Any]] | None:
+                  eyelids: str = "paper", irises: str = "paper", align: str = "landmarks") -> tuple[np.ndarray, dict[str, Any]] | None:
     """The user's face carried onto one target frame.
 
     ``image`` (H, W, 3) uint8 RGB: the target frame; ``target`` (68, 2) float32: the
@@ -92,6 +94,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     ``eyelids="actor"``: the reenacted eyes shut where the actor's shut, with the actor's
     lash line (:mod:`.lids`); ``"paper"``: the shape transfer's lids. ``irises="actor"``: the
     user's irises are moved along each eye to where the actor's look (:mod:`.irises`).
+    ``align="flow"``: the source pictures are mixed as a morph, each moved onto the layout
+    their betas average to (:mod:`.morph`); ``"landmarks"``: mixed as warped (paper).
     Returns (reenacted landmarks (68, 2) float32, transfer)
     with transfer ``box`` (x0, y0, x1, y1), ``image`` (y1 - y0, x1 - x0, 3) uint8 the
     cross-dissolved warped source, ``seam`` (same size) uint8 in {0, 1} and, with
@@ -110,6 +114,8 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         raise ValueError(f"eyelids must be one of {', '.join(LIPS)}, found {eyelids!r}")
     if irises not in LIPS:
         raise ValueError(f"irises must be one of {', '.join(LIPS)}, found {irises!r}")
+    if align not in ALIGNS:
+        raise ValueError(f"align must be one of {', '.join(ALIGNS)}, found {align!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
@@ -141,14 +147,19 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     def warped(pts: np.ndarray, picture: np.ndarray) -> np.ndarray:
         return warp(picture, raster, triangle_affines(dst, with_ring(pts, reference.ring_scale), triangles)).astype(np.float32)
 
-    texture = np.zeros(raster.ids.shape + (3,), np.float32)
+    pictures = []
     for (pts, picture, b), (m_pts, m_picture, _) in zip(sources, mouth_sources or sources):
         eyes = warped(pts, picture)
         if m_picture is picture and np.array_equal(m_pts, pts):
-            texture += b * eyes
+            pictures.append(eyes)
         else:
             weight = mouth_weight_map(reenacted, raster.box)[..., None]
-            texture += b * ((1 - weight) * eyes + weight * warped(m_pts, m_picture))
+            pictures.append((1 - weight) * eyes + weight * warped(m_pts, m_picture))
+    betas = [b for _, _, b in sources]
+    if align == "flow":
+        texture = morphed_mix(pictures, betas, raster.inside, lip_hold(reenacted, raster.box), float(inter_ocular(reenacted)))
+    else:
+        texture = sum(b * p for b, p in zip(betas, pictures))
     if lips == "actor":
         mouths = []
         for (pts, picture, b), t in zip(mouth_sources or sources, shown):

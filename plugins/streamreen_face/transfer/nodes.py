@@ -14,7 +14,7 @@ from streamreen import Caps, Frame, Node, prop
 
 from ..srcdb.nodes import DatabaseNode, DbProps
 from .composite import BLENDS, composite
-from .face import GLASSES, LIPS, RING_SCALES, SEAMS, Reference, transfer_face
+from .face import ALIGNS, GLASSES, LIPS, RING_SCALES, SEAMS, Reference, transfer_face
 from .masks import seam_mask
 from .lip_edges import lower_lip_edges
 from .lips import teeth_shown
@@ -40,6 +40,7 @@ class WarperProps(DbProps):
     eyelids: str = prop("actor", choices=LIPS, doc="actor: the eyes shut where the actor's shut, with the actor's lash line (transfer/lids.py; not in the paper); paper: the shape transfer's lids")
     irises: str = prop("actor", choices=LIPS, doc="actor: the user's irises are moved along each eye to where the actor's look, at most 0.2 eye widths (transfer/irises.py; not in the paper); paper: where the selected frames' look")
     lower_lip: str = prop("colour", choices=("colour", "landmarks"), doc="colour: each source frame's outer lower-lip landmarks are moved to where its lip's redness gives way to the chin's (transfer/lip_edges.py; not in the paper), so that a full lower lip is not carried onto the chin; landmarks: dlib's as tracked")
+    align: str = prop("flow", choices=ALIGNS, doc="flow: the mixed source frames are each moved along their optical flow onto the layout their weights average to, a morph, so that a feature the landmarks do not pin is not drawn twice (transfer/morph.py; not in the paper); landmarks: mixed as the landmark warp leaves them (paper)")
     glasses: str = prop("auto", choices=GLASSES, doc="seam=skin: the actor's glasses rims stay on top of the new face where a track's faces are found to wear them (auto), on every frame (keep), or are not looked for (ignore) (not in the paper)")
 
 
@@ -162,7 +163,7 @@ class Warper(DatabaseNode):
                              mouth_sources=mouth_sources, mouth_actor=p.mouth == "actor", seam_iod=p.seam_iod,
                              glasses=p.glasses, rims_before=before, lips=p.lips,
                              teeth_of=[self._teeth(mouth) for (_, mouth), _ in chosen] if p.lips == "actor" else None,
-                             eyelids=p.eyelids, irises=p.irises)
+                             eyelids=p.eyelids, irises=p.irises, align=p.align)
         if done is None:
             return frame
         reenacted, transfer = done

@@ -29,6 +29,6 @@ def test_blend_seam_shading_sockets_detail_and_highlights_are_parameters(path):
 def test_the_warpers_face_options_are_parameters(path):
     spec = yaml.safe_load(path.read_text())
     warper = next(n for n in spec["nodes"].values() if n["type"] == "warper")
-    for name in ("glasses", "lips", "eyelids", "irises"):
+    for name in ("glasses", "lips", "eyelids", "irises", "align"):
         assert spec["params"][name].get("help"), f"{path.name}: no help for {name}"
         assert warper[name] == f"${{{name}}}"

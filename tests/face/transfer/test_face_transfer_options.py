@@ -208,3 +208,29 @@ def test_mouth_sources_equal_to_the_sources_change_no_landmark(scene: Scene) -> 
         split, _ = transfer_face(scene.actor_image, scene.actor, scene.actor, sources, scene.reference, w_nr, "paper",
                                  mouth_sources=sources)
         np.testing.assert_allclose(split, alone, atol=1e-4)
+
+
+def test_align_flow_mixes_the_sources_as_a_morph_held_at_the_lips(scene: Scene, monkeypatch) -> None:
+    """align="flow" hands the warped pictures, their betas, the lips' hold and the reenacted
+    eye distance to transfer/morph.py; two identical pictures come out as the plain mix.
+    Another value is refused with the choices."""
+    from streamreen_face.transfer import face as face_module
+
+    seen = []
+    real = face_module.morphed_mix
+
+    def spy(pictures, betas, inside, hold, iod):
+        seen.append((len(pictures), betas, float(hold.max()), float(hold.min()), iod))
+        return real(pictures, betas, inside, hold, iod)
+
+    monkeypatch.setattr(face_module, "morphed_mix", spy)
+    sources = [(scene.user, scene.user_image, 0.25), (scene.user, scene.user_image, 0.75)]
+    args = (scene.actor_image, scene.actor, scene.actor, sources, scene.reference, 0.65, "paper")
+    morph = transfer_face(*args, align="flow")[1]["image"].astype(int)
+    plain = transfer_face(*args)[1]["image"].astype(int)
+    assert len(seen) == 1
+    count, betas, top, bottom, iod = seen[0]
+    assert count == 2 and betas == [0.25, 0.75] and top == pytest.approx(1.0) and bottom == 0.0 and iod > 0
+    assert np.abs(morph - plain).max() <= 1
+    with pytest.raises(ValueError, match=r"^align must be one of flow, landmarks, found 'mesh'$"):
+        transfer_face(*args, align="mesh")

@@ -111,6 +111,17 @@ def test_the_warper_turns_the_irises_only_with_irises_actor(scene, irises, monke
     assert len(calls) == (2 if irises == "actor" else 0)
 
 
+@pytest.mark.parametrize("align", ["flow", "landmarks"])
+def test_the_warper_hands_on_its_align(scene, align, monkeypatch):
+    from streamreen_face.transfer import nodes as transfer_nodes
+
+    seen = []
+    real = transfer_nodes.transfer_face
+    monkeypatch.setattr(transfer_nodes, "transfer_face", lambda *args, **kwargs: seen.append(kwargs["align"]) or real(*args, **kwargs))
+    out = warped_frames(scene, monkeypatch, WarperProps(source="user.mp4", seam="paper", align=align), scene.actor, 2)
+    assert len(out) == 2 and seen == [align, align]
+
+
 @pytest.mark.parametrize("eyelids", ["actor", "paper"])
 def test_the_warper_shuts_the_eyes_with_its_eyelids(scene, eyelids, monkeypatch):
     from streamreen_face.transfer.lids import LID_PAIRS, shut_lids
