@@ -1,6 +1,6 @@
 """Transfer benchmark (issue 5): warper plus blender per frame, on one core.
 
-    python benchmarks/bench_transfer.py [--source d3.mp4] [--target d12.mp4] [--frames 150] [--repeat 3] [--glasses auto] [--lips actor] [--eyelids actor] [--irises actor] [--mouth actor] [--sockets 0.5] [--detail 1] [--highlights 1] [--blend poisson]
+    python benchmarks/bench_transfer.py [--source d3.mp4] [--target d12.mp4] [--frames 150] [--repeat 3] [--glasses auto] [--lips actor] [--eyelids actor] [--irises actor] [--mouth actor] [--align flow] [--sockets 0.5] [--detail 1] [--highlights 1] [--blend poisson]
 
 Runs tracking and matching once, then times the warper and the blender over the same frames
 with OpenCV and BLAS held to one thread, ``--repeat`` times (the best run counts: the VM's
@@ -60,6 +60,7 @@ def main() -> int:
     parser.add_argument("--detail", type=float, default=1.0, help="the blender's detail property (0: the user's fine detail as it is)")
     parser.add_argument("--mouth", default="actor", help="the warper's mouth property (user: the selected source frame's mouth interior)")
     parser.add_argument("--highlights", type=float, default=1.0, help="the blender's highlights property (0: the Poisson solve's brightness as it is)")
+    parser.add_argument("--align", default="flow", help="the warper's align property (landmarks: the source frames mixed as warped)")
     parser.add_argument("--blend", default="poisson", help="the blender's blend property (multiband: the colour-statistics transfer and pyramid blend)")
     args = parser.parse_args()
     source, target = VIDEOS / args.source, VIDEOS / args.target
@@ -71,13 +72,13 @@ def main() -> int:
                         f"! clusterer window=15 ! matcher source={source} ! listsink", timeout=3600)["out"]
     runs = []
     for _ in range(args.repeat):
-        warp_s, warped = timed(Warper(Warper.Props(source=str(source), glasses=args.glasses, lips=args.lips, eyelids=args.eyelids, irises=args.irises, mouth=args.mouth)), matched)
+        warp_s, warped = timed(Warper(Warper.Props(source=str(source), glasses=args.glasses, lips=args.lips, eyelids=args.eyelids, irises=args.irises, mouth=args.mouth, align=args.align)), matched)
         blend_s, _ = timed(Blender(Blender.Props(sockets=args.sockets, detail=args.detail, highlights=args.highlights, blend=args.blend)), warped)
         runs.append((warp_s + blend_s, warp_s, blend_s))
     total, warp_s, blend_s = min(runs)
     sizes = [np.ptp(f.meta["landmarks"][:, 0]) for f in matched if f.meta.get("landmarks") is not None]
     print(f"{args.source} onto {args.target}, {len(matched)} frames {matched[0].image.shape[1]}x{matched[0].image.shape[0]}, "
-          f"face width (landmarks) median {np.median(sizes):.0f} px, glasses={args.glasses}, lips={args.lips}, eyelids={args.eyelids}, irises={args.irises}, mouth={args.mouth}, sockets={args.sockets}, detail={args.detail}, highlights={args.highlights}, blend={args.blend}, one thread:")
+          f"face width (landmarks) median {np.median(sizes):.0f} px, glasses={args.glasses}, lips={args.lips}, eyelids={args.eyelids}, irises={args.irises}, mouth={args.mouth}, align={args.align}, sockets={args.sockets}, detail={args.detail}, highlights={args.highlights}, blend={args.blend}, one thread:")
     print(f"  warper {1e3 * warp_s:.2f} ms/frame, blender {1e3 * blend_s:.2f} ms/frame, together {1e3 * total:.2f} (target <= 10; best of {args.repeat}, "
           f"worst {1e3 * max(runs)[0]:.2f})")
     return 0 if total <= 0.010 else 1
