@@ -50,7 +50,8 @@ class Warper(DatabaseNode):
     The reenacted landmarks come from the closed-form shape transfer; the source textures of
     the selections at the cluster centres before and after t are inverse-warped onto them
     through a landmark triangulation and cross-dissolved with the same weights (averaged
-    over ``dissolve`` frames, so that close centres do not cut from one to the next); the seam is
+    over ``dissolve`` frames, so that close centres do not cut from one to the next; with
+    ``align=flow`` as a morph, transfer/morph.py); the seam is
     the user's feature mask at rest carried by the same warp, intersected with the actor's.
     A selection with its own mouth (``matcher regions=split``) brings a second source frame
     per centre, blended in below the eyes; ``mouth=actor`` keeps the actor's mouth interior

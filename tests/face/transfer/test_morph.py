@@ -87,9 +87,20 @@ def test_one_picture_and_the_outside_are_left_as_they_are(pair):
     inside = INSIDE.copy()
     inside[:, :30] = False
     pictures = [p * inside[..., None] for p in pair]
+    assert not morphed_mix(pictures, [0.5, 0.5], inside, NO_HOLD, IOD)[:, :30].any()
+
+
+def test_the_warps_edge_does_not_darken_where_the_pictures_move():
+    """Two textures 4 px apart, cut at the same column: each moves 2 px, and where it
+    moves in from past the cut it brings nothing; the mix is renormalised there."""
+    rng = np.random.default_rng(5)
+    wide = cv2.GaussianBlur(rng.normal(0, 30, (SIZE, SIZE + 8)).astype(np.float32), (0, 0), 2.5) + 150
+    inside = INSIDE.copy()
+    inside[:, :30] = False
+    pictures = [np.repeat(wide[:, k : k + SIZE, None], 3, axis=2) * inside[..., None] for k in (0, 4)]
     out = morphed_mix(pictures, [0.5, 0.5], inside, NO_HOLD, IOD)
-    assert not out[:, :30].any()
-    assert out[:, 30:].min() > 20, "the edge of the warp's reach went dark"
+    edge, middle = out[:, 30:33].mean(), out[:, 60:100].mean()
+    assert abs(edge - middle) < 1.5, f"the three columns at the cut average {edge:.1f} against {middle:.1f} inside"
 
 
 def test_the_hold_covers_the_lips_and_not_the_eyes_or_nose():
