@@ -7,7 +7,8 @@ moments under CPU-bound load.
 1. Endurance: the target played live in a loop through ``pipelines/live-file.yaml`` (with
    ``--preview`` also into a ``webview`` that a headless Chromium watches, and with ``--vcam
    DEVICE`` into a ``vcamsink``) for ``--minutes``;
-   resident memory, latency p95 (over the last 100 frames) and drops are sampled every 10 s.
+   resident memory, latency p95 (over the last 100 frames), drops and each node's median
+   time per frame (over its last 100) are sampled every 10 s.
    Targets: memory grows at most 5% after the first minute, the p95 of the last minute is
    within 10% of the second minute's, no frame dropped after the first minute.
 2. Interrupts: ``--interrupts`` runs of the same pipeline, each sent SIGINT at a random moment
@@ -48,6 +49,17 @@ def rss_kb() -> int:
         if line.startswith("VmRSS:"):
             return int(line.split()[1])
     raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def node_ms(pipeline: Pipeline, last: int = 100) -> dict[str, float]:
+    """Each node's median processing time over its ``last`` frames, in ms: a node that
+    slows as the run goes on shows here, where a slower host slows them all."""
+    out = {}
+    for stats in pipeline.stats():
+        recent = stats.times[-last:]
+        if recent:
+            out[stats.name] = round(1000.0 * statistics.median(recent), 2)
+    return out
 
 
 def build_db(source: Path, folder: Path) -> Path:
@@ -99,7 +111,8 @@ def endurance(pipeline_file: Path, params: dict[str, str], minutes: float, brows
             drops = sum(sum(n["drops"].values()) for n in fig["nodes"])
             p95 = fig["latency_ms"]["p95"] if fig["latency_ms"] else None
             samples.append({"t": round(time.monotonic() - t0, 1), "rss_kb": rss_kb(), "p95_ms": p95, "drops": drops,
-                            "done": fig["done"], "by_node": {n["name"]: n["drops"] for n in fig["nodes"] if n["drops"]}})
+                            "done": fig["done"], "by_node": {n["name"]: n["drops"] for n in fig["nodes"] if n["drops"]},
+                            "ms_by_node": node_ms(pipeline)})
             print(json.dumps(samples[-1]), flush=True)
     finally:
         pipeline.request_stop()
