@@ -135,6 +135,13 @@ def endurance(pipeline_file: Path, params: dict[str, str], minutes: float, brows
     }
 
 
+def as_from_a_terminal() -> None:
+    """In the child before it runs: SIGINT as a terminal's foreground job gets it, even where
+    this script was started ignoring it (``nohup``, a background job), which the child
+    would inherit."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupts(pipeline_file: Path, params: dict[str, str], count: int, seed: int) -> dict:
     rng = random.Random(seed)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
@@ -142,8 +149,9 @@ def interrupts(pipeline_file: Path, params: dict[str, str], count: int, seed: in
     try:
         for k in range(count):
             args = [f"{key}={value}" for key, value in params.items()]
+            errors = tempfile.TemporaryFile("w+")
             proc = subprocess.Popen([sys.executable, "-m", "streamreen", "run", str(pipeline_file), *args, "-q"],
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                    stdout=subprocess.DEVNULL, stderr=errors, preexec_fn=as_from_a_terminal)
             delay = rng.uniform(0.1, 10.0)
             time.sleep(delay)
             sent = time.monotonic()
@@ -156,7 +164,12 @@ def interrupts(pipeline_file: Path, params: dict[str, str], count: int, seed: in
                 code = proc.wait()
             waits.append(time.monotonic() - sent)
             codes[code] = codes.get(code, 0) + 1
-            print(json.dumps({"run": k, "signal_at_s": round(delay, 2), "exit": code, "wait_s": round(waits[-1], 2)}), flush=True)
+            line = {"run": k, "signal_at_s": round(delay, 2), "exit": code, "wait_s": round(waits[-1], 2)}
+            if code not in (0, 130):  # what it said, kept for an exit that an interrupt should not give
+                errors.seek(0)
+                line["stderr"] = errors.read()[-2000:]
+            errors.close()
+            print(json.dumps(line), flush=True)
     finally:
         for hog in hogs:
             hog.kill()

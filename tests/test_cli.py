@@ -214,11 +214,15 @@ def test_interrupt_leaves_a_playable_file_and_exits_130(tmp_path, sig):
     assert not list(tmp_path.glob(".*.part"))
 
 
-@pytest.mark.parametrize("delay", [0.3, 0.6, 0.9, 1.2])
-def test_interrupt_while_starting_up_exits_130_at_once(tmp_path, delay):
+@pytest.mark.parametrize("delay, ignored", [(0.3, False), (0.6, False), (0.9, False), (1.2, False), (0.6, True), (1.2, True)])
+def test_interrupt_while_starting_up_exits_130_at_once(tmp_path, delay, ignored):
+    """``ignored``: started with SIGINT ignored, as a script's background job or ``nohup``
+    starts it; the signal must not be lost while it starts (55 of 200 runs of
+    benchmarks/soak.py started that way ran on until killed)."""
     clip = make_clip(tmp_path / "long.mp4", frames=300)
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignored else None
     proc = subprocess.Popen([sys.executable, "-m", "streamreen", "launch", f"decoder location={clip} ! identity sleep=10 ! encoder location={tmp_path}/o.mp4"],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=ignore)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
