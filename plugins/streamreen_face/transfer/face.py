@@ -104,18 +104,10 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
     rim evidence, float, or None) and ``kept`` ((same size) bool: the glasses rims that stay
     on top, or None); or None where the face leaves nothing to warp.
     """
-    if seam not in SEAMS:
-        raise ValueError(f"seam must be one of {', '.join(SEAMS)}, found {seam!r}")
-    if glasses not in GLASSES:
-        raise ValueError(f"glasses must be one of {', '.join(GLASSES)}, found {glasses!r}")
-    if lips not in LIPS:
-        raise ValueError(f"lips must be one of {', '.join(LIPS)}, found {lips!r}")
-    if eyelids not in LIPS:
-        raise ValueError(f"eyelids must be one of {', '.join(LIPS)}, found {eyelids!r}")
-    if irises not in LIPS:
-        raise ValueError(f"irises must be one of {', '.join(LIPS)}, found {irises!r}")
-    if align not in ALIGNS:
-        raise ValueError(f"align must be one of {', '.join(ALIGNS)}, found {align!r}")
+    for name, value, choices in (("seam", seam, SEAMS), ("glasses", glasses, GLASSES), ("lips", lips, LIPS),
+                                 ("eyelids", eyelids, LIPS), ("irises", irises, LIPS), ("align", align, ALIGNS)):
+        if value not in choices:
+            raise ValueError(f"{name} must be one of {', '.join(choices)}, found {value!r}")
     image_shape = image.shape[:2]
     reenacted = transfer_shape(target, [(pts, b) for pts, _, b in sources], w_nr)
     if mouth_sources is not None:
@@ -156,7 +148,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
             weight = mouth_weight_map(reenacted, raster.box)[..., None]
             pictures.append((1 - weight) * eyes + weight * warped(m_pts, m_picture))
     betas = [b for _, _, b in sources]
-    if align == "flow":
+    if align == "flow" and len(pictures) > 1:  # one picture: nothing to line up, no hold to draw
         texture = morphed_mix(pictures, betas, raster.inside, lip_hold(reenacted, raster.box), float(inter_ocular(reenacted)))
     else:
         texture = sum(b * p for b, p in zip(betas, pictures))
