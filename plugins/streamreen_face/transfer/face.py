@@ -16,9 +16,10 @@ from ..layout import INNER_LIPS, JAW, inter_ocular
 from .masks import target_mask
 from .glasses import find_rims
 from .irises import follow_gaze
-from .region import COLOURED_GROUPS, eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
+from .region import COLOURED_GROUPS, entering, eye_lines, lifted_brows, off_features, replaced_region, shading_weights, skin_likelihoods, socket_zone
 from .lids import eye_closures, lash_factor, shut_lids
 from .lips import PULL, closure, crease_factor, follow_actor, lip_gap, lip_texture, onto_lips, teeth_shown
+from .lowpass import smooth_within
 from .morph import lip_hold, morphed_mix
 from .mouth import landmark_mouth_weights, mouth_interior, mouth_weight_map
 from .shape_transfer import transfer_shape
@@ -189,6 +190,7 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         rims = (glasses, rims_before)
         mask, skin, shade, (evidence, kept) = _skin_seam(crop, texture, inside, actor_box, user,
                                                          min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0, rims)
+        texture = _hair_filled(texture, mask, skin[0], user, kept)
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
                     "shade": shade[:2], "lit": shade[3:], "scale": iod, "rims": evidence, "kept": kept,
                     "sockets": (socket_zone(user, mask.shape), shade[2]),
@@ -197,6 +199,29 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
         transfer["interior"] = (alpha, np.clip(actor_picture + 0.5, 0, 255).astype(np.uint8))
     return reenacted, transfer
+
+
+def _hair_filled(texture: np.ndarray, region: np.ndarray, skin: np.ndarray, points: np.ndarray,
+                 kept: np.ndarray | None = None) -> np.ndarray:
+    """(h, w, 3) uint8: the warped user's ``texture`` with what enters the ``region`` (h, w)
+    bool from its edge and is not her face (:func:`.region.entering`: the soft edge of her
+    hair over a temple) taken from her skin around it (``skin`` (h, w) float32, a low-pass
+    of 0.08 of the inter-ocular distance of ``points`` (68, 2)), so that the face reaches
+    the region's edge; the fill fades out over 0.02 of that distance beyond it, so that
+    its edge does not show. ``kept`` (h, w) bool or None: the actor's glasses rims cut out
+    of the region."""
+    stray = entering(region.astype(np.uint8), skin, points, kept=kept)
+    if not stray.any():
+        return texture
+    iod = float(inter_ocular(points))
+    alpha = np.minimum(2 * cv2.GaussianBlur(stray.astype(np.float32), (0, 0), max(0.02 * iod, 0.5)), 1.0)
+    reached = alpha > 1 / 255
+    trusted = skin * ((skin >= 0.5) & region & ~stray)
+    fill = smooth_within(texture.astype(np.float32), trusted, max(0.08 * iod, 1.0), at=reached)
+    a = alpha[reached][:, None]
+    filled = texture.copy()
+    filled[reached] = np.clip(a * fill + (1 - a) * texture[reached] + 0.5, 0, 255).astype(np.uint8)
+    return filled
 
 
 def _skin_seam(crop: np.ndarray, texture: np.ndarray, inside: np.ndarray, actor: np.ndarray, user: np.ndarray,

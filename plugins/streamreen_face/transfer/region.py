@@ -272,6 +272,44 @@ def foreign(skin: np.ndarray, points: np.ndarray, *, level: float = 0.3, least: 
     return cv2.dilate(keep[labels].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
 
 
+def entering(region: np.ndarray, skin: np.ndarray, points: np.ndarray, *, level: float = 0.5, depth: float = 0.2,
+             kept: np.ndarray | None = None) -> np.ndarray:
+    """(h, w) bool: what enters ``region`` (h, w) uint8 from its edge and is not the face of
+    (68, 2) ``points``: each connected patch of the region's pixels whose ``skin``
+    likelihood (h, w) float32 is under ``level``, off the features (their hulls grown 0.04
+    inter-ocular distances) and the eyes' sockets (where :func:`socket_zone` is above 0: the
+    lashes and shadows round an eye are the face's), that touches the region's outer edge,
+    grown by 2 px off them (the likelihood fades over a strand's soft edge); of it, the part
+    within ``depth`` inter-ocular distances of that edge. ``kept`` (h, w) bool: what was cut
+    out of the region to stay on top (the actor's glasses rims), whose edges are no way in,
+    nor the edges of the region's holes. On the warped user, the edge of her hair over a
+    temple: :func:`foreign` takes only what is darker than its stricter level and larger
+    than its least area, and the rest, under the actor's light, turns grey."""
+    inside = region > 0
+    whole = _holes_filled(region if kept is None else (inside | kept).astype(np.uint8))
+    edge = inside & ~(cv2.erode(whole, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0)
+    off = inside & (feature_mask(points, region.shape, grow=0.04) == 0) & (socket_zone(points, region.shape) <= 0)
+    candidates = (off & (skin < level)).astype(np.uint8)
+    count, labels = cv2.connectedComponents(candidates, connectivity=8)
+    touching = np.zeros(count, bool)
+    touching[labels[edge & (candidates > 0)]] = True
+    touching[0] = False
+    patches = cv2.dilate(touching[labels].astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    near = cv2.distanceTransform(whole, cv2.DIST_L2, cv2.DIST_MASK_5) <= depth * float(inter_ocular(points))
+    return patches & off & near
+
+
+def _holes_filled(region: np.ndarray) -> np.ndarray:
+    """(h, w) uint8 in {0, 1}: ``region`` (h, w) uint8 with every hole in it filled (what
+    outside it does not reach the box's border)."""
+    h, w = region.shape
+    flood = np.zeros((h + 2, w + 2), np.uint8)
+    flood[1:-1, 1:-1] = region > 0
+    reached = flood.copy()
+    cv2.floodFill(reached, None, (0, 0), 2)
+    return (reached[1:-1, 1:-1] != 2).astype(np.uint8)
+
+
 def seam_cost(target: np.ndarray, warped: np.ndarray, skin: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """(h, w) float32 cost of the boundary passing through each pixel of the box: 2 per
     unit of non-skin likelihood in each picture (``skin``: the warped user's and the actor's,

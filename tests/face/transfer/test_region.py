@@ -9,7 +9,8 @@ import pytest
 from streamreen_face.layout import LEFT_EYE, RIGHT_EYE, inter_ocular
 from streamreen_face.transfer.composite import composite
 from streamreen_face.transfer.lowpass import gaussian_blur, smooth_within
-from streamreen_face.transfer.region import (COLOURED_GROUPS, closed_path, core_mask, eye_lines, feature_mask, foreign, grown, lifted_brows, outline_mask,
+from streamreen_face.transfer.face import _hair_filled
+from streamreen_face.transfer.region import (COLOURED_GROUPS, closed_path, core_mask, entering, eye_lines, feature_mask, foreign, grown, lifted_brows, outline_mask,
                                              off_features, polygon_mask, shrunk, replaced_region, shading_weights, skin_likelihood,
                                              socket_zone)
 
@@ -339,3 +340,81 @@ def test_the_features_that_are_not_skin_leave_the_nose_in():
     mouth = tuple(np.round(points[60:68].mean(0)).astype(int))[::-1]
     assert every[tip] == 0 and coloured[tip] == 1
     assert every[eye] == coloured[eye] == 0 and every[mouth] == coloured[mouth] == 0
+
+
+def strand_into_the_region():
+    """The portrait, its landmarks, its replaced region (the picture onto itself), and a
+    strand of hair 0.1 inter-ocular distances thick drawn across the cheek from outside the
+    region to 0.45 of them inside it; with the strand's own mask (h, w) bool and each pixel's
+    distance from the region's edge in inter-ocular distances (h, w) float32."""
+    image, points = box_of_face()
+    iod, shape = float(inter_ocular(points)), image.shape[:2]
+    region = replaced_region(image, image, np.ones(shape, bool), points, points)
+    depth = cv2.distanceTransform(region, cv2.DIST_L2, cv2.DIST_MASK_5) / iod
+    y = int(round(points[30][1]))
+    row = np.nonzero(region[y])[0]
+    strand = np.zeros(shape, np.uint8)
+    cv2.line(strand, (int(row[0] - 0.15 * iod), y), (int(row[0] + 0.45 * iod), y), 1, max(int(0.1 * iod), 3))
+    return image, points, region, strand > 0, depth
+
+
+def test_what_enters_the_region_from_its_edge_and_is_not_skin_is_taken_near_the_edge():
+    """A strand under the skin level that enters the region from its edge is taken up to 0.2
+    inter-ocular distances in, with its soft edge (2 px at 0.6); a dark patch that lies as
+    near the edge but does not touch it is not, nor any feature, nor the strand's deeper part,
+    nor a shadowed socket that another strand joins to the edge, nor a dark patch beside the
+    glasses rims kept on top (one a hole in the region, one reaching in from outside it)."""
+    image, points, region, strand, depth = strand_into_the_region()
+    iod, shape = float(inter_ocular(points)), region.shape
+    skin = np.ones(shape, np.float32)
+    soft = (cv2.dilate(strand.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & ~strand
+    skin[soft] = 0.6
+    skin[strand] = 0.2
+    patch = np.zeros(shape, np.uint8)
+    y = int(round(points[30][1]))
+    centre = (int(np.nonzero(region[y])[0][-1] - 0.13 * iod), y)  # the other cheek, near the edge
+    cv2.circle(patch, centre, int(0.05 * iod), 1, -1)
+    skin[patch > 0] = 0.2
+    sockets = socket_zone(points, shape) > 0
+    skin[sockets] = 0.2  # shadowed sockets, joined to the region's edge by a second strand
+    corner = points[36]
+    edge_x = np.nonzero(region[int(round(corner[1]))])[0][0]
+    cv2.line(skin, (int(edge_x - 0.1 * iod), int(round(corner[1]))), tuple(int(v) for v in np.round(corner)), 0.2, max(int(0.06 * iod), 2))
+    rim = np.zeros(shape, np.uint8)  # a hole where the actor's glasses rim is kept, and a dark patch beside it
+    top = points[27] + np.float32([0.0, -0.15 * iod])
+    cv2.line(rim, tuple(int(v) for v in np.round(top - [0.2 * iod, 0])), tuple(int(v) for v in np.round(top + [0.2 * iod, 0])), 1, 3)
+    y = int(round(points[19][1]))  # and a rim's arm from outside the region, at the brows' height
+    x = np.nonzero(region[y])[0][0]
+    cv2.line(rim, (int(x - 0.1 * iod), y), (int(x + 0.25 * iod), y), 1, 3)
+    beside = (cv2.dilate(rim, np.ones((9, 9), np.uint8)) > 0) & (rim == 0) & (depth > 0.05)  # off the region's own edge
+    region = region * (1 - rim)
+    skin[beside] = 0.2
+    features = feature_mask(points, shape, grow=0.04) > 0
+    skin[features] = 0.1
+    taken = entering(region, skin, points, kept=rim > 0)
+    inside = (region > 0) & ~features
+    assert taken[strand & inside & (depth <= 0.18)].mean() > 0.99
+    assert taken[soft & inside & (depth <= 0.18)].mean() > 0.99
+    assert not taken[depth > 0.21].any()
+    assert (depth[patch > 0] < 0.2).all() and (depth[patch > 0] > 0.05).all()
+    assert not taken[patch > 0].any() and not taken[features].any() and not taken[region == 0].any()
+    assert not taken[sockets].any() and not taken[beside].any()
+
+
+def test_the_users_hair_at_the_regions_edge_is_filled_with_her_skin():
+    """The strand painted dark grey on the user's picture: where it enters the region it
+    comes out as the skin around it (within 20 grey levels of the picture without it, where
+    it was over 100 darker), and no pixel changes further than 0.08 inter-ocular distances
+    from what :func:`entering` takes."""
+    image, points, region, strand, depth = strand_into_the_region()
+    user = image.copy()
+    user[strand] = (30, 30, 30)
+    skin = skin_likelihood(user, points)
+    filled = _hair_filled(user, region > 0, skin, points)
+    grey = lambda im: cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).astype(float)  # noqa: E731
+    near = strand & (region > 0) & (depth <= 0.15)
+    assert near.sum() > 50 and np.abs(grey(user) - grey(image))[near].mean() > 100
+    assert np.abs(grey(filled) - grey(image))[near].mean() < 20
+    changed = np.abs(filled.astype(int) - user.astype(int)).max(-1) > 0
+    beyond = cv2.distanceTransform((~entering(region, skin, points)).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5)
+    assert not changed[beyond > 0.08 * float(inter_ocular(points))].any()  # the fill's fade
