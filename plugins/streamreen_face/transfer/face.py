@@ -190,10 +190,11 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
         rims = (glasses, rims_before)
         mask, skin, shade, (evidence, kept) = _skin_seam(crop, texture, inside, actor_box, user,
                                                          min(1.0, seam_iod / iod) if seam_iod > 0 else 1.0, rims)
-        texture = _hair_filled(texture, mask, skin[0], user, kept)
+        zone = socket_zone(user, mask.shape)
+        texture = _hair_filled(texture, mask, skin[0], user, kept, zone, shade[2])
         transfer = {"box": raster.box, "image": texture, "seam": mask.astype(np.uint8), "skin": skin,
                     "shade": shade[:2], "lit": shade[3:], "scale": iod, "rims": evidence, "kept": kept,
-                    "sockets": (socket_zone(user, mask.shape), shade[2]),
+                    "sockets": (zone, shade[2]),
                     "eye_lines": eye_lines(cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY), actor_box)}
     if mouth_actor:
         alpha = mouth_interior(reenacted, raster.box) * raster.inside
@@ -202,15 +203,16 @@ def transfer_face(image: np.ndarray, target: np.ndarray, actor: np.ndarray,
 
 
 def _hair_filled(texture: np.ndarray, region: np.ndarray, skin: np.ndarray, points: np.ndarray,
-                 kept: np.ndarray | None = None) -> np.ndarray:
+                 kept: np.ndarray | None = None, zone: np.ndarray | None = None, outside: np.ndarray | None = None) -> np.ndarray:
     """(h, w, 3) uint8: the warped user's ``texture`` with what enters the ``region`` (h, w)
     bool from its edge and is not her face (:func:`.region.entering`: the soft edge of her
     hair over a temple) taken from her skin around it (``skin`` (h, w) float32, a low-pass
     of 0.08 of the inter-ocular distance of ``points`` (68, 2)), so that the face reaches
     the region's edge; the fill fades out over 0.02 of that distance beyond it, so that
     its edge does not show. ``kept`` (h, w) bool or None: the actor's glasses rims cut out
-    of the region."""
-    stray = entering(region.astype(np.uint8), skin, points, kept=kept)
+    of the region; ``zone`` and ``outside``: the sockets and the pixels off the features,
+    as :func:`.region.entering` takes them."""
+    stray = entering(region.astype(np.uint8), skin, points, kept=kept, zone=zone, outside=outside)
     if not stray.any():
         return texture
     iod = float(inter_ocular(points))

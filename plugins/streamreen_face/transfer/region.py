@@ -273,7 +273,7 @@ def foreign(skin: np.ndarray, points: np.ndarray, *, level: float = 0.3, least: 
 
 
 def entering(region: np.ndarray, skin: np.ndarray, points: np.ndarray, *, level: float = 0.5, depth: float = 0.2,
-             kept: np.ndarray | None = None) -> np.ndarray:
+             kept: np.ndarray | None = None, zone: np.ndarray | None = None, outside: np.ndarray | None = None) -> np.ndarray:
     """(h, w) bool: what enters ``region`` (h, w) uint8 from its edge and is not the face of
     (68, 2) ``points``: each connected patch of the region's pixels whose ``skin``
     likelihood (h, w) float32 is under ``level``, off the features (their hulls grown 0.04
@@ -282,13 +282,19 @@ def entering(region: np.ndarray, skin: np.ndarray, points: np.ndarray, *, level:
     grown by 2 px off them (the likelihood fades over a strand's soft edge); of it, the part
     within ``depth`` inter-ocular distances of that edge. ``kept`` (h, w) bool: what was cut
     out of the region to stay on top (the actor's glasses rims), whose edges are no way in,
-    nor the edges of the region's holes. On the warped user, the edge of her hair over a
-    temple: :func:`foreign` takes only what is darker than its stricter level and larger
-    than its least area, and the rest, under the actor's light, turns grey."""
+    nor the edges of the region's holes. ``zone`` and ``outside``: :func:`socket_zone` and
+    :func:`off_features` of ``points`` where the caller has them (computed here when not
+    given). On the warped user, the edge of her hair over a temple: :func:`foreign` takes
+    only what is darker than its stricter level and larger than its least area, and the
+    rest, under the actor's light, turns grey."""
     inside = region > 0
     whole = _holes_filled(region if kept is None else (inside | kept).astype(np.uint8))
     edge = inside & ~(cv2.erode(whole, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0)
-    off = inside & (feature_mask(points, region.shape, grow=0.04) == 0) & (socket_zone(points, region.shape) <= 0)
+    if outside is None:
+        outside = off_features(points, region.shape)
+    if zone is None:
+        zone = socket_zone(points, region.shape)
+    off = inside & (outside > 0) & (zone <= 0)
     candidates = (off & (skin < level)).astype(np.uint8)
     count, labels = cv2.connectedComponents(candidates, connectivity=8)
     touching = np.zeros(count, bool)
